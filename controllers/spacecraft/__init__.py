@@ -1,0 +1,1 @@
+"""Controllers of the spacecraft sampling task (papers/000)."""

@@ -1,0 +1,5 @@
+import sys
+
+from interaction_bench.cli import main
+
+sys.exit(main())

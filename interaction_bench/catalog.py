@@ -1,0 +1,138 @@
+"""The catalog of tasks and controllers: one table each, entry points as strings.
+
+The core never imports a task or a controller module until it is used, and
+tasks and controllers never import each other: a controller is told which
+task it serves only through the task's published ``task_info``.
+
+Adding a task: append a :class:`TaskSpec`; adding a controller: append a
+:class:`ControllerSpec` naming the task ids it supports.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium
+
+NAMESPACE = "interaction_bench"
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str  # e.g. "SpacecraftSampling-v0"
+    entry_point: str  # "module:Class"
+    summary: str
+    paper: str
+    max_episode_steps: int | None = None
+
+    @property
+    def id(self) -> str:
+        return f"{NAMESPACE}/{self.name}"
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    name: str  # CLI name, unique per task
+    entry_point: str
+    tasks: tuple[str, ...]  # task names (without namespace) it supports
+    summary: str
+    default_options: dict[str, Any] = field(default_factory=dict)
+
+
+TASKS: tuple[TaskSpec, ...] = (
+    TaskSpec(
+        name="SpacecraftSampling-v0",
+        entry_point="interaction_bench.tasks.spacecraft_sampling.env:SpacecraftSamplingEnv",
+        summary="Two-link sampling arm on a 420 kg spacecraft regulating 25 N contact force "
+        "on an unknown Kelvin-Voigt / Hunt-Crossley surface (2 kHz torque control).",
+        paper="papers/000 (Mohseni, Bernstein, Quadrelli, JGCD 2023)",
+    ),
+    TaskSpec(
+        name="AerialPushSlide-v0",
+        entry_point="interaction_bench.tasks.aerial_push_slide.env:AerialPushSlideEnv",
+        summary="Fully actuated tilt-rotor hexacopter with a force-torque sensor at its "
+        "end effector pushing on a wall and sliding along it (100 Hz control).",
+        paper="papers/001 (Peric, Brunner, Bodie, Tognon, Siegwart)",
+    ),
+)
+
+CONTROLLERS: tuple[ControllerSpec, ...] = (
+    ControllerSpec(
+        name="joint_pd",
+        entry_point="interaction_bench.controllers.spacecraft.joint_hold:JointHoldController",
+        tasks=("SpacecraftSampling-v0",),
+        summary="Baseline: joint PD that holds the arm at its initial configuration "
+        "(no force control).",
+    ),
+    ControllerSpec(
+        name="robust",
+        entry_point="interaction_bench.controllers.spacecraft.robust:RobustController",
+        tasks=("SpacecraftSampling-v0",),
+        summary="Feedback linearization (30)-(31) + robust LMI gain (39)-(41).",
+    ),
+    ControllerSpec(
+        name="pcac",
+        entry_point="interaction_bench.controllers.spacecraft.pcac.controller:PcacController",
+        tasks=("SpacecraftSampling-v0",),
+        summary="Feedback linearization + robust gain + PCAC augmentation "
+        "(RLS with F-test forgetting, BOCF, QP MPC; Algorithms 1-2).",
+    ),
+    ControllerSpec(
+        name="pd_pose",
+        entry_point="interaction_bench.controllers.aerial.pd_pose:PdPoseController",
+        tasks=("AerialPushSlide-v0",),
+        summary="Baseline: PD pose controller with gravity feedforward through the "
+        "wrench interface (no force control).",
+    ),
+)
+
+
+def _load(entry_point: str):
+    module_name, _, attr = entry_point.partition(":")
+    return getattr(importlib.import_module(module_name), attr)
+
+
+def task_spec(task_id: str) -> TaskSpec:
+    name = task_id.removeprefix(f"{NAMESPACE}/")
+    for spec in TASKS:
+        if spec.name == name:
+            return spec
+    known = ", ".join(s.id for s in TASKS)
+    raise ValueError(f"unknown task {task_id!r}; known tasks: {known}")
+
+
+def controllers_for(task_id: str) -> list[ControllerSpec]:
+    name = task_spec(task_id).name
+    return [c for c in CONTROLLERS if name in c.tasks]
+
+
+def controller_spec(task_id: str, controller_name: str) -> ControllerSpec:
+    for spec in controllers_for(task_id):
+        if spec.name == controller_name:
+            return spec
+    known = ", ".join(c.name for c in controllers_for(task_id))
+    raise ValueError(
+        f"unknown controller {controller_name!r} for {task_id}; known controllers: {known}"
+    )
+
+
+def make_controller(task_id: str, controller_name: str, **options: Any):
+    """Instantiate a registered controller with its default options overridden by ``options``."""
+    spec = controller_spec(task_id, controller_name)
+    cls = _load(spec.entry_point)
+    return cls(**{**spec.default_options, **options})
+
+
+def register_tasks() -> None:
+    """Register every task in :data:`TASKS` with Gymnasium (idempotent)."""
+    for spec in TASKS:
+        if spec.id in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=spec.id,
+            entry_point=spec.entry_point,
+            max_episode_steps=spec.max_episode_steps,
+            disable_env_checker=False,
+        )

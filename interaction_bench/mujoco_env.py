@@ -1,0 +1,274 @@
+"""Base class for MuJoCo task environments.
+
+A task subclasses :class:`MujocoTaskEnv` and fills in a few hooks; the base
+class owns what every task shares:
+
+* loading the task's MJCF from the installed ``interaction_bench.models``
+  package (no paths relative to the working directory, no downloads);
+* ``.model`` / ``.data`` (the MuJoCo structures, as in Gymnasium's MuJoCo envs);
+* one ``env.step`` = one control period of ``n_substeps`` physics steps, with
+  the task's own forces applied before every physics step
+  (:meth:`_before_substep`);
+* action checking: wrong shape, NaN or inf raise ``ValueError`` naming the
+  problem; out-of-range values are clipped to the action space and counted
+  in ``info["action_clipped_count"]``;
+* divergence handling: a MuJoCo bad-state warning or a non-finite state ends
+  the episode as *truncated* with ``info["failure"]`` set (never an exception
+  inside a sweep);
+* off-screen rendering (``render_mode="rgb_array"``) and replay rendering of
+  logged states (:meth:`render_state`).
+
+Hooks a subclass implements: ``_reset_task``, ``_apply_action``,
+``_before_substep``, ``_after_substep``, ``_observe``, ``_info``,
+``_reward``, ``_terminated``, ``_end_of_episode``, ``task_info`` and
+``compute_metrics``.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from interaction_bench.options import TaskOptions
+
+# State recorded for replay rendering and reproducibility checks.
+REPLAY_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+_DIVERGENCE_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
+
+
+def model_path(file_name: str):
+    """Path (a Traversable) of an MJCF file shipped in ``interaction_bench.models``."""
+    return importlib.resources.files("interaction_bench.models").joinpath(file_name)
+
+
+def load_model(file_name: str) -> mujoco.MjModel:
+    """Load a shipped MJCF model by file name."""
+    with importlib.resources.as_file(model_path(file_name)) as path:
+        return mujoco.MjModel.from_xml_path(str(path))
+
+
+def check_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """Return ``action`` as a float64 array or raise ValueError naming the problem."""
+    try:
+        array = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"action is not numeric: {error}") from None
+    if array.shape != tuple(shape):
+        raise ValueError(f"action must have shape {tuple(shape)}, got shape {array.shape}")
+    bad = ~np.isfinite(array)
+    if bad.any():
+        kinds = sorted({"NaN" if np.isnan(v) else "inf" for v in array[bad]})
+        raise ValueError(
+            f"action contains {' and '.join(kinds)} at index {np.flatnonzero(bad).tolist()}"
+        )
+    return array
+
+
+class MujocoTaskEnv(gymnasium.Env):
+    """Shared machinery of interaction_bench's MuJoCo tasks (see module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    #: MJCF file name inside ``interaction_bench.models``
+    model_file: str = ""
+    #: the task's options dataclass (defaults are the paper's values)
+    options_class: type[TaskOptions] = TaskOptions
+    #: default camera for rendering
+    default_camera: str | None = None
+    #: video strip under the picture: {"series", "label", "target", "target_label"}
+    video_overlay: dict[str, Any] | None = None
+    #: PNG figures written by ``interaction-bench run`` (see interaction_bench.plotting)
+    plot_panels: tuple[dict[str, Any], ...] = ()
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        render_width: int = 640,
+        render_height: int = 480,
+        camera: str | None = None,
+        **options: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.render_width = int(render_width)
+        self.render_height = int(render_height)
+        self.camera = camera if camera is not None else self.default_camera
+        self.config = self.options_class().updated(options)
+        self.episode_config = self.config
+        self.model = self._build_model()
+        self.data = mujoco.MjData(self.model)
+        self._renderer: mujoco.Renderer | None = None
+        self._state_size = mujoco.mj_stateSize(self.model, REPLAY_STATE)
+        self.step_count = 0
+        self.action_clipped_count = 0
+        self._failure: str | None = None
+        self._setup()
+
+    # ------------------------------------------------------------------ hooks
+    def _build_model(self) -> mujoco.MjModel:
+        return load_model(self.model_file)
+
+    def _setup(self) -> None:
+        """Called once after the model is built (cache ids, spaces)."""
+
+    @property
+    def control_period_s(self) -> float:
+        raise NotImplementedError
+
+    @property
+    def n_substeps(self) -> int:
+        return max(1, int(round(self.control_period_s / self.model.opt.timestep)))
+
+    def _reset_task(self, config: TaskOptions) -> None:
+        raise NotImplementedError
+
+    def _apply_action(self, action: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def _before_substep(self) -> None:
+        """Apply task forces computed from the current state (contact laws, ...)."""
+
+    def _after_substep(self) -> None:
+        """Bookkeeping after one physics step (contact events, ...)."""
+
+    def _after_control_step(self) -> None:
+        """Bookkeeping after the last substep of a control period (phases, sensors)."""
+
+    def _observe(self) -> Any:
+        raise NotImplementedError
+
+    def _info(self) -> dict[str, Any]:
+        return {}
+
+    def _reward(self) -> float:
+        return 0.0
+
+    def _terminated(self) -> bool:
+        return False
+
+    def _end_of_episode(self) -> bool:
+        """True when the scenario is over (reported as ``truncated``)."""
+        return False
+
+    @property
+    def task_info(self) -> dict[str, Any]:
+        """Published information a controller may use (nominal parameters, rates)."""
+        raise NotImplementedError
+
+    def compute_metrics(self, trajectory) -> dict[str, Any]:
+        """Task metrics of a finished rollout (may use ground truth)."""
+        return {}
+
+    # ---------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        super().reset(seed=seed)
+        self.episode_config = self.config.updated(options)
+        mujoco.mj_resetData(self.model, self.data)
+        self.step_count = 0
+        self.action_clipped_count = 0
+        self._failure = None
+        self._reset_task(self.episode_config)
+        mujoco.mj_forward(self.model, self.data)
+        self._warning_baseline = self._warning_counts()
+        return self._observe(), self._full_info(clipped=False)
+
+    def step(self, action):
+        array = check_action(action, self.action_space.shape)
+        clipped = np.clip(array, self.action_space.low, self.action_space.high)
+        was_clipped = bool(np.any(clipped != array))
+        self.action_clipped_count += int(was_clipped)
+        self._apply_action(clipped)
+        for _ in range(self.n_substeps):
+            self._before_substep()
+            mujoco.mj_step(self.model, self.data)
+            self._failure = self._divergence()
+            if self._failure is not None:
+                break
+            self._after_substep()
+        self.step_count += 1
+        if self._failure is None:
+            self._after_control_step()
+        observation = self._observe()
+        if self._failure is not None:
+            observation = self._sanitize(observation)
+        terminated = self._failure is None and self._terminated()
+        truncated = self._failure is not None or self._end_of_episode()
+        reward = 0.0 if self._failure is not None else float(self._reward())
+        return observation, reward, terminated, truncated, self._full_info(clipped=was_clipped)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            raise RuntimeError(
+                "render() needs render_mode='rgb_array' (pass it to gymnasium.make)"
+            )
+        return self._render_current()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ---------------------------------------------------------- replay state
+    def get_physics_state(self) -> np.ndarray:
+        state = np.empty(self._state_size)
+        mujoco.mj_getState(self.model, self.data, state, REPLAY_STATE)
+        return state
+
+    def render_state(self, state: np.ndarray, extra: Mapping[str, Any] | None = None) -> np.ndarray:
+        """Render a frame of a logged state (replay after the run)."""
+        mujoco.mj_setState(self.model, self.data, np.asarray(state, dtype=np.float64), REPLAY_STATE)
+        mujoco.mj_forward(self.model, self.data)
+        self._prepare_replay_frame(extra or {})
+        return self._render_current()
+
+    def _prepare_replay_frame(self, extra: Mapping[str, Any]) -> None:
+        """Hook: adjust visual-only model fields from logged info before rendering."""
+
+    # --------------------------------------------------------------- helpers
+    def _render_current(self) -> np.ndarray:
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.render_height, self.render_width)
+        camera = self.camera if self.camera is not None else -1
+        self._renderer.update_scene(self.data, camera=camera)
+        return self._renderer.render()
+
+    def _warning_counts(self) -> np.ndarray:
+        return np.array([self.data.warning[w].number for w in _DIVERGENCE_WARNINGS])
+
+    def _divergence(self) -> str | None:
+        counts = self._warning_counts()
+        if np.any(counts > self._warning_baseline):
+            names = [w.name for w, c, b in zip(_DIVERGENCE_WARNINGS, counts, self._warning_baseline) if c > b]
+            return f"physics divergence: MuJoCo warning {', '.join(names)} at t={self.data.time:.6f} s"
+        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+            return f"physics divergence: non-finite state at t={self.data.time:.6f} s"
+        return None
+
+    def _sanitize(self, observation):
+        """Replace non-finite values after a divergence so spaces stay valid."""
+        if isinstance(observation, dict):
+            return {k: self._sanitize(v) for k, v in observation.items()}
+        if isinstance(observation, np.ndarray) and observation.dtype.kind == "f":
+            return np.nan_to_num(observation, nan=0.0, posinf=0.0, neginf=0.0)
+        return observation
+
+    def _full_info(self, clipped: bool) -> dict[str, Any]:
+        info = self._info()
+        info["time_s"] = float(self.data.time)
+        info["action_clipped"] = clipped
+        info["action_clipped_count"] = self.action_clipped_count
+        if self._failure is not None:
+            info["failure"] = self._failure
+        return info

@@ -1,0 +1,1 @@
+"""Spacecraft sampling task (papers/000): env, contact laws, options, metrics."""

@@ -1,0 +1,373 @@
+"""SpacecraftSampling-v0: the two-link spacecraft sampler of papers/000 (Sec. II, IV).
+
+Control: one ``env.step`` is one 0.5 ms control period (2 kHz, Sec. IV);
+the physics advances in ``physics_timestep`` steps (0.1 ms by default, five
+per control period) with MuJoCo's Euler integrator.
+
+Plant: ``models/spacecraft_sampler.xml`` (mass matrix = Eq. 16, actuation =
+Eq. 26). The task applies the surface: the normal force ``F_c`` of Eq. (27)
+or (28) on the sampler's y coordinate and the regularized Coulomb friction
+of Eq. (29) on x, recomputed before every physics step. Inside the friction
+law's regularization band (|x_dot| < 1e-4 m/s) Eq. (29) is a linear damper of
+coefficient mu F_c / 1e-4; it is applied as MuJoCo joint damping on x, which
+the Euler integrator treats implicitly — the explicit form would need ~5 us
+steps (REFERENCE.md) to stay stable. Outside the band it is a constant force.
+
+Scenario (Sec. IV): the spacecraft descends at 0.1 m/s from 0.2 m; at first
+touch the contact phase starts and lasts 2 s (target F_d = 25 N, zero sampler
+velocity); then it departs. In the double-sampling scenarios the first sample
+adds 0.5 kg to the sampler (not published to controllers), the spacecraft
+ascends for ``ascent_duration`` and descends onto a second surface (contact
+near t = 8 s). Descent and ascent are flown by the task's *phase controller*:
+a bus-velocity loop ``F = m_0 * thruster_gain * (v_ref - v_bus)`` (clipped to
+``max_thrust``) applied to the bus; thrusters are off during contact (they
+cannot add contact force).
+
+Observations (a Dict, the paper's seven measurements plus the mission phase):
+``theta1``, ``theta2`` (rad), ``theta1_dot``, ``theta2_dot`` (rad/s),
+``x_dot``, ``y_dot`` (sampler velocity, m/s), ``contact_force`` (measured F_c, N)
+and ``phase`` (0 descent, 1 contact, 2 ascent/departure).
+
+Action: the paper's torques ``[tau1, tau2]`` (N m), Q = [tau1 + tau2, tau2, F_f, F_c]
+(Eq. 26); clipped to ``±torque_limit`` and counted.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from interaction_bench.mujoco_env import MujocoTaskEnv
+from interaction_bench.tasks.spacecraft_sampling import metrics as metrics_module
+from interaction_bench.tasks.spacecraft_sampling.contact import (
+    FRICTION_REGULARIZATION_SPEED_M_S,
+    ContactModel,
+    hunt_crossley_force,
+    kelvin_voigt_force,
+)
+from interaction_bench.tasks.spacecraft_sampling.options import SpacecraftSamplingOptions
+
+CONTROL_PERIOD_S = 5e-4
+#: |y_dot_0| floor for Eq. (28), m/s: a contact starting at (almost) zero speed would
+#: otherwise divide by ~0. Documented deviation; the paper's impacts are at 0.1 m/s.
+MIN_IMPACT_SPEED_M_S = 1e-3
+OBSERVATION_KEYS = ("theta1", "theta2", "theta1_dot", "theta2_dot", "x_dot", "y_dot", "contact_force")
+
+
+class Phase(enum.IntEnum):
+    DESCENT = 0
+    CONTACT = 1
+    ASCENT = 2
+
+
+class SpacecraftSamplingEnv(MujocoTaskEnv):
+    """Two-link spacecraft sampler regulating contact force on an unknown surface."""
+
+    model_file = "spacecraft_sampler.xml"
+    options_class = SpacecraftSamplingOptions
+    default_camera = "side"
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+    @property
+    def video_overlay(self) -> dict[str, Any]:
+        target = self.episode_config.desired_contact_force
+        return {
+            "series": "info.ground_truth.contact_force_N",
+            "label": "contact force [N]",
+            "target": target,
+            "target_label": f"F_d = {target:g} N",
+        }
+
+    @property
+    def plot_panels(self) -> tuple[dict[str, Any], ...]:
+        target = self.episode_config.desired_contact_force
+        return tuple(
+            {**figure, "panels": [{**p, "hline": target} if "hline" in p else p for p in figure["panels"]]}
+            for figure in self._PLOT_PANELS
+        )
+
+    _PLOT_PANELS = (
+        {
+            "file": "contact_force.png",
+            "title": "contact force and phase",
+            "panels": [
+                {"series": ["info.ground_truth.contact_force_N"], "ylabel": "F_c [N]", "hline": 25.0,
+                 "labels": {"info.ground_truth.contact_force_N": "F_c"}},
+                {"series": ["info.phase"], "ylabel": "phase (0 descent, 1 contact, 2 ascent)"},
+            ],
+        },
+        {
+            "file": "sampler_velocity.png",
+            "title": "sampler velocity and height",
+            "panels": [
+                {"series": ["obs.x_dot", "obs.y_dot"], "ylabel": "velocity [m/s]"},
+                {"series": ["info.ground_truth.sampler_y_m"], "ylabel": "height y [m]"},
+            ],
+        },
+        {
+            "file": "torques.png",
+            "title": "joint torques (paper convention, Eq. 26)",
+            "panels": [{"series": ["action.0", "action.1"], "ylabel": "torque [N m]",
+                        "labels": {"action.0": "tau1", "action.1": "tau2"}}],
+        },
+    )
+
+    # ----------------------------------------------------------------- setup
+    def _setup(self) -> None:
+        m = self.model
+        joint = lambda name: m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]
+        qpos = lambda name: m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]
+        self._dof = {n: joint(n) for n in ("x", "y", "theta1", "theta2")}
+        self._qpos = {n: qpos(n) for n in ("x", "y", "theta1", "theta2")}
+        self._bus = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "bus")
+        self._sampler = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "sampler")
+        self._nominal_sampler_mass = float(m.body_mass[self._sampler])
+        self._total_mass = float(m.body_subtreemass[self._sampler])
+        self._velocity6 = np.zeros(6)
+        inf = np.inf
+        self.observation_space = spaces.Dict(
+            {key: spaces.Box(-inf, inf, shape=(1,), dtype=np.float64) for key in OBSERVATION_KEYS}
+            | {"phase": spaces.Discrete(len(Phase))}
+        )
+        self._apply_actuation_options(self.config)
+
+    def _apply_actuation_options(self, config: SpacecraftSamplingOptions) -> None:
+        limit = config.torque_limit
+        self.model.actuator_ctrlrange[:] = [-limit, limit]
+        self.model.actuator_ctrllimited[:] = 1
+        self.model.opt.timestep = config.physics_timestep
+        self.action_space = spaces.Box(-limit, limit, shape=(2,), dtype=np.float64)
+
+    @property
+    def control_period_s(self) -> float:
+        return CONTROL_PERIOD_S
+
+    @property
+    def task_info(self) -> dict[str, Any]:
+        """What a controller may know: nominal parameters, rates, the mission profile."""
+        m = self.model
+        config = self.episode_config
+        body = lambda name: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+        link1, link2 = body("link1"), body("link2")
+        return {
+            "task_id": "interaction_bench/SpacecraftSampling-v0",
+            "control_period_s": CONTROL_PERIOD_S,
+            "physics_timestep_s": float(m.opt.timestep),
+            "observation_keys": list(OBSERVATION_KEYS) + ["phase"],
+            "action_names": ["tau1", "tau2"],
+            "action_convention": "Q = [tau1 + tau2, tau2, F_f, F_c] for q = [theta1, theta2, x, y] (Eq. 26)",
+            "torque_limit_Nm": config.torque_limit,
+            "nominal": {
+                "bus_mass_kg": float(m.body_mass[self._bus]),
+                "link1_mass_kg": float(m.body_mass[link1]),
+                "link2_mass_kg": float(m.body_mass[link2]),
+                "sampler_mass_kg": self._nominal_sampler_mass,
+                "link1_length_m": float(m.body_pos[link2][0]),
+                "link2_length_m": float(m.body_pos[self._bus][0]),
+                "link1_com_m": float(m.body_ipos[link1][0]),
+                "link2_com_m": float(m.body_ipos[link2][0]),
+                "link1_inertia_kg_m2": float(m.body_inertia[link1][2]),
+                "link2_inertia_kg_m2": float(m.body_inertia[link2][2]),
+                "friction_coefficient": 0.5,
+            },
+            "initial_theta1_rad": math.pi / 4,
+            "initial_theta2_rad": math.pi / 2,
+            "desired_contact_force_N": config.desired_contact_force,
+            "contact_duration_s": config.contact_duration,
+            "descent_speed_m_s": config.descent_speed,
+            "phase_names": [p.name.lower() for p in Phase],
+            "maneuvers": 2 if config.is_double else 1,
+        }
+
+    # ----------------------------------------------------------------- reset
+    def _reset_task(self, config: SpacecraftSamplingOptions) -> None:
+        self._apply_actuation_options(config)
+        m, d = self.model, self.data
+        m.body_mass[self._sampler] = self._nominal_sampler_mass
+        m.dof_damping[self._dof["x"]] = 0.0
+        d.qpos[self._qpos["theta1"]] = math.pi / 4
+        d.qpos[self._qpos["theta2"]] = math.pi / 2
+        d.qpos[self._qpos["y"]] = config.initial_height
+        d.qvel[self._dof["y"]] = -config.descent_speed
+        self._contact_model = config.effective_contact_model
+        self._maneuver = 0
+        self._surface = config.surface(0)
+        self._phase = Phase.DESCENT
+        self._phase_start_time = 0.0
+        self._touching = False  # geometric contact, y < 0
+        self._force_positive = False
+        self._impact_velocity = -config.descent_speed
+        self._contact_force = 0.0
+        self._friction_force = 0.0
+        self._contact_losses = 0
+        self._contact_events = 0
+        self._done = False
+        self._thrust = np.zeros(2)
+        self._update_thrusters()
+
+    # ------------------------------------------------------------------ step
+    def _apply_action(self, action: np.ndarray) -> None:
+        self.data.ctrl[:] = action
+
+    def _before_substep(self) -> None:
+        """Eqs. (27)-(29) from the current state, applied for the next physics step."""
+        d = self.data
+        y = d.qpos[self._qpos["y"]]
+        y_dot = d.qvel[self._dof["y"]]
+        x_dot = d.qvel[self._dof["x"]]
+        if y < 0.0:
+            if not self._touching:
+                self._touching = True
+                self._contact_events += 1
+                self._impact_velocity = min(y_dot, -MIN_IMPACT_SPEED_M_S)
+                if self._phase is Phase.DESCENT:
+                    self._set_phase(Phase.CONTACT)
+        else:
+            self._touching = False
+        surface = self._surface
+        if self._contact_model is ContactModel.KELVIN_VOIGT:
+            force = kelvin_voigt_force(y, y_dot, surface["stiffness"], surface["damping"])
+        else:
+            force = hunt_crossley_force(
+                y, y_dot, surface["stiffness"], surface["restitution"], self._impact_velocity
+            )
+        positive = force > 0.0
+        if self._force_positive and not positive and self._phase is Phase.CONTACT:
+            self._contact_losses += 1
+        self._force_positive = positive
+        self._contact_force = force
+        # Eq. (29): implicit damper inside the band, constant force outside.
+        mu = self.episode_config.friction
+        if abs(x_dot) <= FRICTION_REGULARIZATION_SPEED_M_S:
+            self.model.dof_damping[self._dof["x"]] = mu * force / FRICTION_REGULARIZATION_SPEED_M_S
+            friction = 0.0
+            self._friction_force = -mu * force * x_dot / FRICTION_REGULARIZATION_SPEED_M_S
+        else:
+            self.model.dof_damping[self._dof["x"]] = 0.0
+            friction = -mu * force * math.copysign(1.0, x_dot)
+            self._friction_force = friction
+        d.qfrc_applied[self._dof["x"]] = friction
+        d.qfrc_applied[self._dof["y"]] = force
+
+    def _after_control_step(self) -> None:
+        config = self.episode_config
+        elapsed = self.data.time - self._phase_start_time
+        if self._phase is Phase.CONTACT and elapsed >= config.contact_duration - 1e-9:
+            if config.is_double and self._maneuver == 0:
+                # the first sample adds mass the controllers are not told about
+                self.model.body_mass[self._sampler] = self._nominal_sampler_mass + config.added_sample_mass
+            self._set_phase(Phase.ASCENT)
+        elif self._phase is Phase.ASCENT:
+            if config.is_double and self._maneuver == 0:
+                if elapsed >= config.ascent_duration - 1e-9:
+                    self._maneuver = 1
+                    self._surface = config.surface(1)
+                    self._set_phase(Phase.DESCENT)
+            elif elapsed >= config.departure_duration - 1e-9:
+                self._done = True
+        self._update_thrusters()
+
+    def _set_phase(self, phase: Phase) -> None:
+        self._phase = phase
+        self._phase_start_time = float(self.data.time)
+        if phase is Phase.CONTACT:
+            self.data.xfrc_applied[self._bus, :] = 0.0
+            self._thrust[:] = 0.0
+
+    def _bus_velocity(self) -> np.ndarray:
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_BODY, self._bus, self._velocity6, 0
+        )
+        return self._velocity6[3:5]
+
+    def _update_thrusters(self) -> None:
+        """The phase controller: a bus velocity loop in descent/ascent, off in contact."""
+        config = self.episode_config
+        if self._phase is Phase.CONTACT:
+            self._thrust[:] = 0.0
+        else:
+            direction = -1.0 if self._phase is Phase.DESCENT else 1.0
+            reference = np.array([0.0, direction * config.descent_speed])
+            mass = self._total_mass + self.model.body_mass[self._sampler] - self._nominal_sampler_mass
+            command = mass * config.thruster_gain * (reference - self._bus_velocity())
+            self._thrust[:] = np.clip(command, -config.max_thrust, config.max_thrust)
+        self.data.xfrc_applied[self._bus, 0:2] = self._thrust
+
+    # ----------------------------------------------------------- observation
+    def _observe(self) -> dict[str, Any]:
+        d, config, rng = self.data, self.episode_config, self.np_random
+        values = {
+            "theta1": d.qpos[self._qpos["theta1"]],
+            "theta2": d.qpos[self._qpos["theta2"]],
+            "theta1_dot": d.qvel[self._dof["theta1"]],
+            "theta2_dot": d.qvel[self._dof["theta2"]],
+            "x_dot": d.qvel[self._dof["x"]],
+            "y_dot": d.qvel[self._dof["y"]],
+            "contact_force": self._contact_force,
+        }
+        noise = {
+            "theta1": config.noise_angle,
+            "theta2": config.noise_angle,
+            "theta1_dot": config.noise_angular_rate,
+            "theta2_dot": config.noise_angular_rate,
+            "x_dot": config.noise_velocity,
+            "y_dot": config.noise_velocity,
+            "contact_force": config.noise_force,
+        }
+        observation: dict[str, Any] = {}
+        for key in OBSERVATION_KEYS:
+            value = float(values[key])
+            if noise[key] > 0.0:
+                value += noise[key] * rng.standard_normal()
+            observation[key] = np.array([value])
+        observation["phase"] = int(self._phase)
+        return observation
+
+    def _info(self) -> dict[str, Any]:
+        d = self.data
+        return {
+            "phase": int(self._phase),
+            "phase_name": self._phase.name.lower(),
+            "maneuver": self._maneuver,
+            "time_in_phase_s": float(d.time - self._phase_start_time),
+            "ground_truth": {
+                "contact_force_N": self._contact_force,
+                "friction_force_N": self._friction_force,
+                "sampler_x_m": float(d.qpos[self._qpos["x"]]),
+                "sampler_y_m": float(d.qpos[self._qpos["y"]]),
+                "sampler_x_dot_m_s": float(d.qvel[self._dof["x"]]),
+                "sampler_y_dot_m_s": float(d.qvel[self._dof["y"]]),
+                "stiffness": self._surface["stiffness"],
+                "damping": self._surface["damping"],
+                "restitution": self._surface["restitution"],
+                "sampler_mass_kg": float(self.model.body_mass[self._sampler]),
+                "thrust_x_N": float(self._thrust[0]),
+                "thrust_y_N": float(self._thrust[1]),
+                "contact_losses": self._contact_losses,
+                "applied_tau1_Nm": float(d.ctrl[0]),
+                "applied_tau2_Nm": float(d.ctrl[1]),
+            },
+        }
+
+    def _reward(self) -> float:
+        """Negative absolute force error during contact (for RL users; metrics are separate)."""
+        if self._phase is Phase.CONTACT:
+            return -abs(self._contact_force - self.episode_config.desired_contact_force)
+        return 0.0
+
+    def _terminated(self) -> bool:
+        return self._done
+
+    def _end_of_episode(self) -> bool:
+        return self.data.time >= self.episode_config.max_time - 1e-9
+
+    # -------------------------------------------------------------- outputs
+    def compute_metrics(self, trajectory) -> dict[str, Any]:
+        return metrics_module.compute_metrics(trajectory, self.episode_config.desired_contact_force)
+
+    def _prepare_replay_frame(self, extra) -> None:
+        pass
