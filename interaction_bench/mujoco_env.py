@@ -27,6 +27,7 @@ Hooks a subclass implements: ``_reset_task``, ``_apply_action``,
 from __future__ import annotations
 
 import importlib.resources
+import logging
 from collections.abc import Mapping
 from typing import Any
 
@@ -35,6 +36,18 @@ import mujoco
 import numpy as np
 
 from interaction_bench.options import TaskOptions
+
+LOGGER = logging.getLogger("interaction_bench.mujoco")
+
+
+def _log_mujoco_warning(message: str) -> None:
+    LOGGER.warning("MuJoCo: %s", message.strip())
+
+
+# MuJoCo writes warnings to MUJOCO_LOG.TXT in the working directory by default;
+# route them to Python logging instead (divergences are reported in info["failure"]).
+if mujoco.get_mju_user_warning() is None:
+    mujoco.set_mju_user_warning(_log_mujoco_warning)
 
 # State recorded for replay rendering and reproducibility checks.
 REPLAY_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
