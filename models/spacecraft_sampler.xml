@@ -55,7 +55,7 @@
     <!-- surface: the plane y = 0 (x along the surface, y up, z out of the picture) -->
     <geom name="surface" type="box" pos="0 -0.25 0" size="4 0.25 1" material="regolith"/>
     <geom name="surface_line" type="box" pos="0 0 0" size="4 0.004 1.001" rgba="0.9 0.9 0.9 0.6"/>
-    <camera name="side" pos="0 1.45 6.6" xyaxes="1 0 0 0 1 0" fovy="40"/>
+    <camera name="side" pos="0 1.6 7.2" xyaxes="1 0 0 0 1 0" fovy="40"/>
     <camera name="contact_closeup" pos="0 0.15 2.2" xyaxes="1 0 0 0 1 0" fovy="30"/>
 
     <body name="sampler">
@@ -64,6 +64,8 @@
       <inertial pos="0 0 0" mass="1" diaginertia="1e-3 1e-3 1e-3"/>
       <geom name="sampler" type="sphere" size="0.09" material="sampler"/>
       <site name="sampler_tip" pos="0 0 0" size="0.01"/>
+      <!-- visual only: a bar beside the sampler whose height shows the contact force (set by the task) -->
+      <geom name="force_bar" type="box" pos="-0.3 0 0.05" size="0.025 0.0001 0.025" rgba="0.95 0.25 0.2 0.9"/>
 
       <body name="link1">
         <joint name="theta1" type="hinge" axis="0 0 1"/>

@@ -128,6 +128,8 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
         self._nominal_sampler_mass = float(m.body_mass[self._sampler])
         self._total_mass = float(m.body_subtreemass[self._sampler])
         self._velocity6 = np.zeros(6)
+        self._force_bar = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "force_bar")
+        self._replaying = False
         inf = np.inf
         self.observation_space = spaces.Dict(
             {key: spaces.Box(-inf, inf, shape=(1,), dtype=np.float64) for key in OBSERVATION_KEYS}
@@ -369,5 +371,25 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
     def compute_metrics(self, trajectory) -> dict[str, Any]:
         return metrics_module.compute_metrics(trajectory, self.episode_config.desired_contact_force)
 
+    #: height of the visual force bar per newton of contact force, m/N
+    FORCE_BAR_M_PER_N = 0.01
+
+    def _show_force(self, force: float) -> None:
+        half_height = min(max(force, 0.0) * self.FORCE_BAR_M_PER_N, 1.0) / 2 + 1e-4
+        self.model.geom_size[self._force_bar, 1] = half_height
+        self.model.geom_pos[self._force_bar, 1] = half_height
+
+    def _render_current(self) -> np.ndarray:
+        if not self._replaying:
+            self._show_force(self._contact_force)
+        return super()._render_current()
+
+    def render_state(self, state, extra=None):
+        self._replaying = True
+        try:
+            return super().render_state(state, extra)
+        finally:
+            self._replaying = False
+
     def _prepare_replay_frame(self, extra) -> None:
-        pass
+        self._show_force(float(extra.get("ground_truth.contact_force_N", 0.0)))
