@@ -1,0 +1,207 @@
+#!/usr/bin/env python3
+"""Regenerate the spacecraft-sampling reproduction of papers/000 Sec. IV (Figs. 3-8).
+
+Everything runs through the ``interaction-bench`` CLI (sweeps and single runs);
+this script only orchestrates and draws the comparison figures.
+
+    python scripts/reproduce_spacecraft.py --out runs/reproduce --figures docs/figures
+
+Writes, under --out: the sweep folders (results.jsonl/csv, heatmaps) and run
+folders (metrics.json, trajectory.npz); under --figures: fig3/fig5 heatmaps,
+fig4/fig6 time series (robust vs PCAC), fig7/fig8 double sampling, and
+``spacecraft_summary.json`` with every number quoted in docs/results.md.
+``--grid N`` sets the sweep resolution (default 8, i.e. 8 x 8 as in the issue);
+an interrupted run resumes (finished sweep runs are skipped).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+TASK = "interaction_bench/SpacecraftSampling-v0"
+CLI = [sys.executable, "-m", "interaction_bench"]
+
+SWEEPS = {
+    "fig3_kelvin_voigt": {
+        "set": ["contact_model=kelvin_voigt"],
+        "grid": ["stiffness=log:300:2.7e5:{n}", "damping=log:0.35:1e3:{n}"],
+    },
+    "fig5_hunt_crossley": {
+        "set": ["contact_model=hunt_crossley"],
+        "grid": ["stiffness=log:300:2.7e5:{n}", "restitution=lin:0.1:1:{n}"],
+    },
+}
+
+RUNS = {
+    "fig4_kv_k2e5_c5": ["contact_model=kelvin_voigt", "stiffness=2e5", "damping=5"],
+    "fig6_hc_k2e5_cr0.9": ["contact_model=hunt_crossley", "stiffness=2e5", "restitution=0.9"],
+    "fig7_double_linear": ["scenario=double_linear"],
+    "fig8_double_nonlinear": ["scenario=double_nonlinear"],
+}
+CONTROLLERS = ("robust", "pcac")
+
+
+def call(args: list[str]) -> None:
+    print("$ interaction-bench " + " ".join(args[len(CLI):]), flush=True)
+    subprocess.run(args, check=True)
+
+
+def run_sweeps(out: Path, n: int, workers: int) -> dict[str, float]:
+    timings = {}
+    for name, spec in SWEEPS.items():
+        args = CLI + ["sweep", TASK, "--controllers", ",".join(CONTROLLERS), "--workers", str(workers),
+                      "--out", str(out / name), "--metric", "median_contact_force_N",
+                      "--metric", "time_to_within_10pct_s", "--no-progress"]
+        for item in spec["set"]:
+            args += ["--set", item]
+        for axis in spec["grid"]:
+            args += ["--grid", axis.format(n=n)]
+        start = time.perf_counter()
+        call(args)
+        timings[name] = time.perf_counter() - start
+    return timings
+
+
+def run_singles(out: Path) -> None:
+    for name, options in RUNS.items():
+        for controller in CONTROLLERS:
+            folder = out / name / controller
+            if (folder / "trajectory.npz").exists():
+                continue
+            args = CLI + ["run", TASK, "--controller", controller, "--out", str(folder)]
+            for item in options:
+                args += ["--set", item]
+            call(args)
+
+
+def _find(diagnostics: dict, *needles: str):
+    for key in diagnostics:
+        if all(n in key for n in needles):
+            return key
+    return None
+
+
+def time_series_figure(out: Path, name: str, path: Path, double: bool) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from interaction_bench.rollout import Trajectory
+
+    trajectories = {c: Trajectory.load(out / name / c / "trajectory.npz") for c in CONTROLLERS}
+    pcac = trajectories["pcac"]
+    forgetting = _find(pcac.diagnostics, "forgetting")
+    trace = _find(pcac.diagnostics, "trace")
+    coefficients = _find(pcac.diagnostics, "coefficient")
+    rows = 4 + (2 if double else 0)
+    fig, axes = plt.subplots(rows, 2 if not double else 1, figsize=(12 if not double else 9, 2.2 * rows),
+                             sharex=True, squeeze=False)
+    columns = [("robust", trajectories["robust"]), ("pcac", pcac)] if not double else [("pcac", pcac)]
+    for col, (label, traj) in enumerate(columns):
+        t = traj.time_s
+        contact = traj.info["phase"] == 1
+        window = t[contact]
+        lo, hi = (window[0] - 0.1, window[-1] + 0.2) if not double and window.size else (t[0], t[-1])
+        ax = axes[0, col]
+        ax.plot(t, traj.info["ground_truth.contact_force_N"], lw=1)
+        ax.axhline(25.0, color="k", ls="--", lw=0.8)
+        ax.set_ylabel("F_c [N]")
+        ax.set_title({"robust": "a) robust controller", "pcac": "b) robust + PCAC"}[label])
+        ax = axes[1, col]
+        ax.plot(t, traj.observations["x_dot"][:, 0], lw=1, label="x_dot")
+        ax.plot(t, traj.observations["y_dot"][:, 0], lw=1, label="y_dot")
+        ax.set_ylabel("sampler velocity [m/s]")
+        ax.legend(fontsize=7)
+        ax = axes[2, col]
+        ax.plot(t[:-1], traj.actions[:, 0], lw=1, label="tau1")
+        ax.plot(t[:-1], traj.actions[:, 1], lw=1, label="tau2")
+        ax.set_ylabel("torque [N m]")
+        ax.legend(fontsize=7)
+        ax = axes[3, col]
+        if label == "pcac" and coefficients:
+            values = traj.diagnostics[coefficients]
+            ax.plot(t[:-1], values.reshape(len(values), -1), lw=0.7)
+            ax.set_ylabel("PCAC coefficients")
+        else:
+            ax.set_visible(label == "pcac")
+        if double:
+            ax = axes[4, col]
+            if forgetting:
+                ax.plot(t[:-1], traj.diagnostics[forgetting], lw=1)
+            ax.set_ylabel("lambda_k")
+            ax = axes[5, col]
+            if trace:
+                ax.semilogy(t[:-1], traj.diagnostics[trace], lw=1)
+            ax.set_ylabel("tr(P_k)")
+        for ax in axes[:, col]:
+            ax.set_xlim(lo, hi)
+            ax.grid(alpha=0.3)
+        axes[-1, col].set_xlabel("time [s]")
+    fig.suptitle(name)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summarize(out: Path, figures: Path, timings: dict[str, float]) -> dict:
+    from interaction_bench.sweep import read_results
+
+    summary: dict = {"sweep_wall_s": timings, "sweeps": {}, "runs": {}}
+    for name in SWEEPS:
+        rows = read_results(out / name / "results.jsonl")
+        table: dict = {}
+        for row in rows:
+            if row.get("status") != "ok":
+                table.setdefault(row["controller"], []).append({"options": row["options"], "status": row["status"]})
+                continue
+            metrics = row["metrics"]
+            table.setdefault(row["controller"], []).append({
+                "options": {k: v for k, v in row["options"].items() if k != "contact_model"},
+                "median_contact_force_N": metrics.get("median_contact_force_N"),
+                "time_to_within_10pct_s": metrics.get("time_to_within_10pct_s"),
+                "peak_contact_force_N": metrics.get("peak_contact_force_N"),
+                "contact_losses": metrics.get("contact_losses"),
+                "qp_failures": (metrics.get("controller") or {}).get("qp_failures"),
+            })
+        summary["sweeps"][name] = table
+        for png in (out / name).glob("heatmap_*.png"):
+            shutil.copy(png, figures / f"{name}_{png.name}")
+    for name in RUNS:
+        summary["runs"][name] = {}
+        for controller in CONTROLLERS:
+            record = json.loads((out / name / controller / "metrics.json").read_text())
+            summary["runs"][name][controller] = record["metrics"]
+        time_series_figure(out, name, figures / f"{name}.png", double=name.startswith(("fig7", "fig8")))
+    (figures / "spacecraft_summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    return summary
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", default="runs/reproduce")
+    parser.add_argument("--figures", default="docs/figures")
+    parser.add_argument("--grid", type=int, default=8)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--skip-sweeps", action="store_true")
+    args = parser.parse_args()
+    out, figures = Path(args.out), Path(args.figures)
+    out.mkdir(parents=True, exist_ok=True)
+    figures.mkdir(parents=True, exist_ok=True)
+    timings = {} if args.skip_sweeps else run_sweeps(out, args.grid, args.workers)
+    run_singles(out)
+    summarize(out, figures, timings)
+    print(f"figures and spacecraft_summary.json in {figures}; sweep wall times {timings}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
