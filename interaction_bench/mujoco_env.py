@@ -206,10 +206,10 @@ class MujocoTaskEnv(gymnasium.Env):
         for _ in range(self.n_substeps):
             self._before_substep()
             mujoco.mj_step(self.model, self.data)
-            self._failure = self._divergence()
-            if self._failure is not None:
-                break
             self._after_substep()
+        # MuJoCo counts bad-state warnings (and resets the state) inside mj_step,
+        # so one check per control period catches a divergence in any substep.
+        self._failure = self._divergence()
         self.step_count += 1
         if self._failure is None:
             self._after_control_step()
@@ -257,15 +257,16 @@ class MujocoTaskEnv(gymnasium.Env):
         self._renderer.update_scene(self.data, camera=camera)
         return self._renderer.render()
 
-    def _warning_counts(self) -> np.ndarray:
-        return np.array([self.data.warning[w].number for w in _DIVERGENCE_WARNINGS])
+    def _warning_counts(self) -> list[int]:
+        warning = self.data.warning
+        return [warning[w].number for w in _DIVERGENCE_WARNINGS]
 
     def _divergence(self) -> str | None:
         counts = self._warning_counts()
-        if np.any(counts > self._warning_baseline):
+        if counts != self._warning_baseline:
             names = [w.name for w, c, b in zip(_DIVERGENCE_WARNINGS, counts, self._warning_baseline) if c > b]
             return f"physics divergence: MuJoCo warning {', '.join(names)} at t={self.data.time:.6f} s"
-        if not (np.all(np.isfinite(self.data.qpos)) and np.all(np.isfinite(self.data.qvel))):
+        if not (np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all()):
             return f"physics divergence: non-finite state at t={self.data.time:.6f} s"
         return None
 

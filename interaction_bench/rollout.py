@@ -40,33 +40,51 @@ def _numeric(value: Any) -> bool:
 
 
 class _SeriesLog:
-    """Collects per-step dicts into arrays; numeric keys only, ragged keys padded with NaN."""
+    """Collects per-step dicts into arrays; numeric keys only, late or missing keys padded with NaN.
+
+    Hot path of the rollout: values are stored as-is and converted once in :meth:`arrays`.
+    """
 
     def __init__(self) -> None:
         self.columns: dict[str, list[Any]] = {}
+        self.skipped: set[str] = set()
         self.length = 0
 
     def append(self, record: Mapping[str, Any]) -> None:
         flat: dict[str, Any] = {}
-        _flatten("", record, flat)
+        for key, value in record.items():
+            if isinstance(value, Mapping):
+                _flatten(str(key), value, flat)
+            else:
+                flat[key] = value
+        columns = self.columns
+        length = self.length
         for key, value in flat.items():
-            if not _numeric(value):
-                continue
-            column = self.columns.get(key)
+            column = columns.get(key)
             if column is None:
-                column = self.columns[key] = [None] * self.length
-            column.append(np.asarray(value, dtype=np.float64))
-        self.length += 1
-        for column in self.columns.values():
-            if len(column) < self.length:
-                column.append(None)
+                if key in self.skipped:
+                    continue
+                if not _numeric(value):
+                    self.skipped.add(key)
+                    continue
+                column = columns[key] = [None] * length
+            column.append(value)
+        self.length = length + 1
+        if len(flat) < len(columns):
+            for column in columns.values():
+                if len(column) < self.length:
+                    column.append(None)
 
     def arrays(self) -> dict[str, np.ndarray]:
         out = {}
         for key, column in self.columns.items():
-            template = next(v for v in column if v is not None)
-            filled = [v if v is not None else np.full(template.shape, np.nan) for v in column]
-            out[key] = np.stack(filled) if filled else np.empty((0,))
+            template = np.asarray(next(v for v in column if v is not None), dtype=np.float64)
+            if any(v is None for v in column):
+                column = [v if v is not None else np.full(template.shape, np.nan) for v in column]
+            try:
+                out[key] = np.asarray(column, dtype=np.float64)
+            except (TypeError, ValueError):  # a key that changed shape or type: skip it
+                continue
         return out
 
 
