@@ -1,0 +1,230 @@
+"""CLI ``pcac``: feedback linearization + robust gain + PCAC augmentation (Algorithm 2).
+
+Per contact step k (Algorithm 2):
+
+1. measure zeta_k = y_k = [theta1_dot, theta2_dot, x_dot, y_dot, e] (Eq. 34);
+2. u_robust,k = K chi_k (Sec. III.B);
+3. PCAC_ID (Algorithm 1, :class:`Identifier`) with y_k and the regressor of the
+   previous outputs and *total* inputs tau_f = u_robust + u_aug (the
+   identification models the feedback-linearized plant without the robust
+   loop, Sec. III.C);
+4. BOCF (53)-(57) from w_{k+1} augmented with Kbar = [0 K];
+5. the QP (61) (:mod:`mpc`, built once in the constructor); a QP failure
+   gives u_aug = 0 for that step and is counted;
+6. tau_f,k = u_robust,k + u_aug,k into the feedback linearization (31).
+
+Choices the paper leaves open (documented, with options):
+
+* ``timing="next_step"`` (default): the paper's T-hat in (58) has a zero first
+  block row, so the MPC solved at step k supplies the augmentation of step
+  k + 1 (x_{1|k} = Ahat xhat_k + Bhat u_aug,k with the augmentation already
+  applied at k; the PCAC convention). ``"current_step"`` applies u_{1|k} at k
+  (the literal reading of Algorithm 2).
+* w_0 (Sec. IV): F_1 = -A_d, G_1 = B_d of the zero-order-hold model of (35)-(36)
+  (as re-derived in :mod:`linearized_model`, without the affine and friction
+  terms, which (42) cannot represent) with k = 100 N/m, c = 1e3 N s/m at the
+  configuration and velocities of the first contact step. Higher orders n > 1
+  start with F_i = G_i = 0 for i >= 2.
+* The first regressor of a contact phase needs one (n) contact step of data:
+  identification starts at the second contact step; before that the model is
+  w_0 (resp. the carried-over estimate).
+* Double sampling: ``carry_identification=True`` (default) keeps w, P, the error
+  buffer and k across contact phases (the paper's Fig. 7/8 show lambda_k
+  dropping and tr(P_k) rising at the second contact, which needs the first
+  contact's estimate and error statistics); only the regressor history and the
+  augmentation restart. ``False`` re-initializes w_0 and P_0 at every contact.
+* No Delta U limits (the paper gives none).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from interaction_bench.controllers.spacecraft.contact_control import Measurement
+from interaction_bench.controllers.spacecraft.linearized_model import (
+    INPUT_DIM,
+    STATE_DIM,
+    linearized_contact_model,
+    zero_order_hold,
+)
+from interaction_bench.controllers.spacecraft.pcac import bocf, mpc, rls
+from interaction_bench.controllers.spacecraft.pcac.identifier import Identifier
+from interaction_bench.controllers.spacecraft.robust import RobustController
+
+#: Sec. IV surface of the initial PCAC model w_0.
+INITIAL_MODEL_STIFFNESS_N_PER_M = 100.0
+INITIAL_MODEL_DAMPING_N_S_PER_M = 1.0e3
+
+
+def initial_coefficients(
+    theta, q_dot, params, sample_time_s, order=1,
+    stiffness_N_per_m=INITIAL_MODEL_STIFFNESS_N_PER_M, damping_N_s_per_m=INITIAL_MODEL_DAMPING_N_S_PER_M,
+):
+    """Theta_0 = [F_1 .. F_n G_1 .. G_n] with F_1 = -A_d, G_1 = B_d (ZOH of Eqs. 35-36), Sec. IV."""
+    model = linearized_contact_model(theta, q_dot, stiffness_N_per_m, damping_N_s_per_m, params)
+    a_d, b_d = zero_order_hold(model.state_matrix, model.input_matrix, sample_time_s)
+    p, m = STATE_DIM, INPUT_DIM
+    theta0 = np.zeros((p, order * (p + m)))
+    theta0[:, :p] = -a_d
+    theta0[:, order * p : order * p + m] = b_d
+    return theta0
+
+
+class PcacController(RobustController):
+    """Feedback linearization + robust LMI gain + PCAC (Algorithms 1-2 of papers/000)."""
+
+    name = "pcac"
+
+    def __init__(
+        self,
+        solver: str = "dense",
+        timing: str = "next_step",
+        order: int = 1,
+        horizon: int = 50,
+        initial_covariance_scale: float = 10.0,
+        forgetting_gain: float = 0.1,
+        numerator_window: int = 40,
+        denominator_window: int = 200,
+        significance: float = 0.001,
+        tracking_weights=(1000.0, 100.0, 1.0),
+        move_weight: float = 1.0,
+        augmentation_limit: float = 100.0,
+        carry_identification: bool = True,
+        lmi_objective: str = "max_slack_trace",
+        hold_stiffness: float = 2000.0,
+        hold_damping: float = 200.0,
+    ) -> None:
+        super().__init__(lmi_objective=lmi_objective, hold_stiffness=hold_stiffness, hold_damping=hold_damping)
+        self.order = int(order)
+        self.carry_identification = bool(carry_identification)
+        self.identifier_options = dict(
+            initial_covariance_scale=initial_covariance_scale,
+            forgetting_gain=forgetting_gain,
+            numerator_window=numerator_window,
+            denominator_window=denominator_window,
+            significance=significance,
+        )
+        self.mpc_settings = mpc.MpcSettings(
+            horizon=int(horizon),
+            tracking_weights=tuple(float(w) for w in tracking_weights),
+            move_weight=float(move_weight),
+            input_min=-float(augmentation_limit),
+            input_max=float(augmentation_limit),
+            timing=timing,
+            solver=solver,
+        )
+        # the QP structure is fixed: build it once (only numeric data change per step)
+        self.mpc = mpc.CondensedMpc(self.order * STATE_DIM, STATE_DIM, INPUT_DIM, self.mpc_settings)
+        self.identifier: Identifier | None = None
+        self._reset_episode_state()
+
+    def _reset_episode_state(self) -> None:
+        self.identifier = None
+        self.qp_failures = 0
+        self.qp_solves = 0
+        self.qp_solve_times = []
+        self.forgetting_min = 1.0
+        self._clear_contact_state()
+        self._last = {}
+
+    def _clear_contact_state(self) -> None:
+        p, m, n = STATE_DIM, INPUT_DIM, self.order
+        self.past_outputs = np.zeros((n, p))  # rows y_{k-1}, ..., y_{k-n}
+        self.past_inputs = np.zeros((n, m))  # rows tau_{f,k-1}, ...
+        self.samples_in_contact = 0
+        self.augmentation = np.zeros(m)  # u_aug applied at the current step (next_step timing)
+        self.previous_augmentation = np.zeros(m)  # u_aug of the previous step (current_step timing)
+
+    def reset(self, task_info: Mapping[str, Any]) -> None:
+        super().reset(task_info)
+        self._reset_episode_state()
+        if hasattr(self.mpc._solver, "fallback_calls"):
+            self.mpc._solver.fallback_calls = 0
+
+    # ------------------------------------------------------------ contact hooks
+    def start_contact(self, measurement: Measurement) -> None:
+        if self.identifier is None or not self.carry_identification:
+            theta0 = initial_coefficients(
+                measurement.theta, measurement.q_dot, self.params, self.sample_time_s, self.order
+            )
+            self.identifier = Identifier(STATE_DIM, INPUT_DIM, self.order, theta0, **self.identifier_options)
+        self._clear_contact_state()
+
+    def contact_feedforward(self, measurement: Measurement) -> np.ndarray:
+        p, m, n = STATE_DIM, INPUT_DIM, self.order
+        zeta = measurement.zeta(self.desired_force_N)
+        robust = self.output_feedback_gain @ zeta  # u_robust = K chi
+        ident = self.identifier
+        if self.samples_in_contact >= n:  # Algorithm 1 with phi_k from the last n steps
+            ident.update(zeta, rls.regressor_vector(self.past_outputs, self.past_inputs))
+        output_coefficients, input_coefficients = rls.split_coefficients(ident.coefficients, n, p, m)
+        a_hat, b_hat, _ = bocf.bocf_matrices(output_coefficients, input_coefficients, self.output_feedback_gain)
+        x_hat = bocf.bocf_state(zeta, self.past_outputs, self.past_inputs, output_coefficients, input_coefficients)
+        if self.mpc_settings.timing == "next_step":
+            applied = self.augmentation
+            initial_state = a_hat @ x_hat + b_hat @ applied  # x_{1|k}, Eq. (53)
+            result = self.mpc.solve(a_hat, b_hat, initial_state, applied)
+            self.augmentation = result.solution[:m] if result.status == mpc.QP_SOLVED else np.zeros(m)
+        else:
+            result = self.mpc.solve(a_hat, b_hat, x_hat, self.previous_augmentation)
+            applied = result.solution[:m] if result.status == mpc.QP_SOLVED else np.zeros(m)
+            self.previous_augmentation = applied
+        self.qp_solves += 1
+        self.qp_failures += int(result.status != mpc.QP_SOLVED)
+        self.qp_solve_times.append(result.solve_time_s)
+        self.forgetting_min = min(self.forgetting_min, ident.forgetting_factor)
+        feedforward = robust + applied  # tau_f,k (Algorithm 2)
+        # regressor history for the next step (Eq. 46)
+        if n > 1:
+            self.past_outputs[1:] = self.past_outputs[:-1]
+            self.past_inputs[1:] = self.past_inputs[:-1]
+        self.past_outputs[0] = zeta
+        self.past_inputs[0] = feedforward
+        self.samples_in_contact += 1
+        self._last = {"result": result, "robust": robust, "applied": applied}
+        return feedforward
+
+    # -------------------------------------------------------------- reporting
+    def diagnostics(self) -> Mapping[str, Any]:
+        ident = self.identifier
+        out: dict[str, Any] = {"in_contact": float(self.in_contact), "tau_f": self.last_feedforward}
+        if ident is None:
+            return out
+        out.update(
+            forgetting_factor=ident.forgetting_factor,
+            covariance_trace=ident.covariance_trace,
+            f_test_statistic=ident.statistic,
+            model_coefficients=ident.coefficient_vector,
+        )
+        last = self._last
+        if self.in_contact and last:
+            result = last["result"]
+            out.update(
+                qp_status=float(result.status),
+                qp_solve_time_s=result.solve_time_s,
+                qp_iterations=float(result.iterations),
+                qp_active_bounds=float(result.active_bounds),
+                u_robust=last["robust"],
+                u_aug=last["applied"],
+            )
+        return out
+
+    def episode_metrics(self) -> Mapping[str, Any]:
+        times = np.asarray(self.qp_solve_times) * 1e6
+        metrics = dict(super().episode_metrics())
+        metrics.update(
+            qp_solver=self.mpc_settings.solver,
+            qp_solves=self.qp_solves,
+            qp_failures=self.qp_failures,
+            qp_solve_us_median=float(np.median(times)) if times.size else None,
+            qp_solve_us_p99=float(np.percentile(times, 99)) if times.size else None,
+            min_forgetting_factor=self.forgetting_min,
+        )
+        solver = self.mpc._solver
+        if hasattr(solver, "fallback_calls"):
+            metrics["qp_active_set_fallbacks"] = solver.fallback_calls
+        return metrics

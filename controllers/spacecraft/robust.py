@@ -1,0 +1,72 @@
+"""CLI ``robust``: feedback linearization (31) + the robust LMI gain (39)-(41), papers/000.
+
+In contact, tau_f = K chi with chi = [x_dot, y_dot, e] (Sec. III.B, Algorithm 2
+without the PCAC augmentation); K = Y Q^-1 from :mod:`robust_lmi`, designed
+once per process (cached) with the LMI objective ``lmi_objective``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from interaction_bench.controllers.spacecraft.contact_control import ContactForceController, Measurement
+from interaction_bench.controllers.spacecraft.linearized_model import CHI_INDICES
+from interaction_bench.controllers.spacecraft.robust_lmi import (
+    PAPER_DAMPING_VERTICES_N_S_PER_M,
+    PAPER_DECAY_RATE_PER_S,
+    PAPER_STIFFNESS_VERTICES_N_PER_M,
+    robust_design,
+)
+
+
+class RobustController(ContactForceController):
+    """Feedback linearization + robust state feedback tau_f = K chi (Eqs. 31, 39-41)."""
+
+    name = "robust"
+
+    def __init__(
+        self,
+        lmi_objective: str = "max_slack_trace",
+        decay_rate_per_s: float = PAPER_DECAY_RATE_PER_S,
+        stiffness_vertices=PAPER_STIFFNESS_VERTICES_N_PER_M,
+        damping_vertices=PAPER_DAMPING_VERTICES_N_S_PER_M,
+        hold_stiffness: float = 2000.0,
+        hold_damping: float = 200.0,
+    ) -> None:
+        super().__init__(hold_stiffness, hold_damping)
+        self.lmi_objective = lmi_objective
+        self.decay_rate_per_s = float(decay_rate_per_s)
+        self.stiffness_vertices = tuple(stiffness_vertices)
+        self.damping_vertices = tuple(damping_vertices)
+        self.design = None
+        self.robust_gain = np.zeros((2, 3))
+
+    def reset(self, task_info: Mapping[str, Any]) -> None:
+        super().reset(task_info)
+        self.design = robust_design(
+            self.stiffness_vertices, self.damping_vertices, self.decay_rate_per_s, self.sample_time_s, self.lmi_objective
+        )
+        self.robust_gain = self.design.gain
+        # Kbar = [0_{2x2} K] acting on zeta (Algorithm 2)
+        self.output_feedback_gain = np.zeros((2, 5))
+        self.output_feedback_gain[:, list(CHI_INDICES)] = self.robust_gain
+
+    def contact_feedforward(self, measurement: Measurement) -> np.ndarray:
+        zeta = measurement.zeta(self.desired_force_N)
+        return self.output_feedback_gain @ zeta
+
+    def diagnostics(self) -> Mapping[str, Any]:
+        return {
+            "tau_f": self.last_feedforward,
+            "in_contact": float(self.in_contact),
+        }
+
+    def episode_metrics(self) -> Mapping[str, Any]:
+        return {
+            "robust_gain": self.robust_gain.tolist(),
+            "robust_spectral_radius_max": float(self.design.spectral_radii.max()) if self.design else None,
+            "controller_clipped_steps": self.clipped_steps,
+        }
