@@ -1,0 +1,146 @@
+"""Baseline for AerialPushSlide-v0: end-effector PD pose control with gravity feedforward.
+
+Through the task's *wrench* interface (body-frame force and torque about the
+geometric centre O_B). No force feedback: the controller tracks the pose
+reference and, optionally, adds the reference contact force as an open-loop
+feedforward, so on a rigid-enough wall it presses roughly with the commanded
+force (a stiffness/impedance-like behaviour; the paper's comparison
+controller adds a PI force loop, Sec. IV). It exists so the task runs end to
+end; the paper's NMPC comes in the next issue.
+
+Translation (world frame, end-effector point ``p``, the paper's Eq. (2e) with
+``lambda f_c`` replaced by the force feedforward)::
+
+    F = m (a_r - K_p (p - p_r) - K_d (v - v_r)) - m g + f_c^r
+    f_a = R_B^T F        (horizontal part of F capped: REFERENCE.md notes
+                          that large lateral PD forces saturate rotors and
+                          flip the vehicle)
+
+Rotation (body frame; SO(3) error of Lee, Leok, McClamroch, "Geometric
+tracking control of a quadrotor UAV on SE(3)", CDC 2010, Eq. (10)-(11))::
+
+    e_R = 1/2 vee(R_r^T R - R^T R_r),   e_w = w - R^T R_r w_r   (w_r = 0 here)
+    tau_a = -K_R e_R - K_w e_w + w x J w - r_com x (R^T m g)
+
+The last term is the CoM-offset gravity torque of the paper's Eq. (2d)
+(``tau_com``), fed forward: without it the vehicle flips (REFERENCE.md).
+Gains are set from natural frequencies and damping ratios with the
+published mass and inertia.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from interaction_bench.controller import ControllerBase
+
+
+def quaternion_to_rotation(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def attitude_error(rotation: np.ndarray, reference_rotation: np.ndarray) -> np.ndarray:
+    """``e_R = 1/2 vee(R_r^T R - R^T R_r)`` (Lee et al. 2010, Eq. (10))."""
+    skew = reference_rotation.T @ rotation - rotation.T @ reference_rotation
+    return 0.5 * np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
+
+
+class PdPoseController(ControllerBase):
+    """PD pose control of the end effector with gravity (+ CoM torque) and force feedforward."""
+
+    name = "pd_pose"
+
+    def __init__(
+        self,
+        position_natural_frequency_rad_s: float = 4.0,
+        position_damping_ratio: float = 1.0,
+        attitude_natural_frequency_rad_s: float = 12.0,
+        attitude_damping_ratio: float = 1.0,
+        max_horizontal_force_N: float = 30.0,
+        force_feedforward: bool = True,
+    ) -> None:
+        for name, value in (
+            ("position_natural_frequency_rad_s", position_natural_frequency_rad_s),
+            ("attitude_natural_frequency_rad_s", attitude_natural_frequency_rad_s),
+            ("max_horizontal_force_N", max_horizontal_force_N),
+        ):
+            if not float(value) > 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+        self.position_natural_frequency_rad_s = float(position_natural_frequency_rad_s)
+        self.position_damping_ratio = float(position_damping_ratio)
+        self.attitude_natural_frequency_rad_s = float(attitude_natural_frequency_rad_s)
+        self.attitude_damping_ratio = float(attitude_damping_ratio)
+        self.max_horizontal_force_N = float(max_horizontal_force_N)
+        self.force_feedforward = bool(force_feedforward)
+        self._last: dict[str, Any] = {}
+
+    def reset(self, task_info: Mapping[str, Any]) -> None:
+        if task_info.get("action_level") != "wrench":
+            raise ValueError(
+                f"pd_pose needs the task's wrench interface (action_level='wrench'), "
+                f"got {task_info.get('action_level')!r}"
+            )
+        self.task_info = dict(task_info)
+        self.mass = float(task_info["mass_kg"])
+        self.inertia = np.asarray(task_info["inertia_kg_m2"], dtype=float)
+        self.com_offset = np.asarray(task_info["com_offset_m"], dtype=float)
+        self.gravity = np.asarray(task_info["gravity_m_s2"], dtype=float)
+        self.action_low = np.asarray(task_info["action_low"], dtype=float)
+        self.action_high = np.asarray(task_info["action_high"], dtype=float)
+        wn, zeta = self.position_natural_frequency_rad_s, self.position_damping_ratio
+        self.position_gain = self.mass * wn**2
+        self.velocity_gain = 2.0 * zeta * wn * self.mass
+        wa, za = self.attitude_natural_frequency_rad_s, self.attitude_damping_ratio
+        principal = np.diag(self.inertia)
+        self.attitude_gain = principal * wa**2
+        self.rate_gain = 2.0 * za * wa * principal
+        self._last = {}
+
+    def act(self, observation: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> np.ndarray:
+        rotation = quaternion_to_rotation(observation["attitude_quaternion"])
+        reference_rotation = quaternion_to_rotation(observation["reference_quaternion"])
+        omega = np.asarray(observation["angular_velocity_rad_s"], dtype=float)
+        position_error = observation["end_effector_position_m"] - observation["reference_position_m"]
+        velocity_error = observation["end_effector_velocity_m_s"] - observation["reference_velocity_m_s"]
+        force = self.mass * (
+            observation["reference_acceleration_m_s2"]
+            - self.position_gain / self.mass * position_error
+            - self.velocity_gain / self.mass * velocity_error
+        )
+        if self.force_feedforward:
+            force = force + observation["reference_force_N"]
+        up = -self.gravity / np.linalg.norm(self.gravity)
+        horizontal = force - (force @ up) * up
+        magnitude = np.linalg.norm(horizontal)
+        if magnitude > self.max_horizontal_force_N:
+            force = force - horizontal * (1.0 - self.max_horizontal_force_N / magnitude)
+        force = force - self.mass * self.gravity
+        body_force = rotation.T @ force
+        weight_body = rotation.T @ (self.mass * self.gravity)
+        e_r = attitude_error(rotation, reference_rotation)
+        torque = (
+            -self.attitude_gain * e_r
+            - self.rate_gain * omega
+            + np.cross(omega, self.inertia @ omega)
+            - np.cross(self.com_offset, weight_body)
+        )
+        action = np.clip(np.concatenate([body_force, torque]), self.action_low, self.action_high)
+        self._last = {
+            "position_error_norm_m": float(np.linalg.norm(position_error)),
+            "attitude_error_norm": float(np.linalg.norm(e_r)),
+        }
+        return action
+
+    def diagnostics(self) -> Mapping[str, Any]:
+        return dict(self._last)
