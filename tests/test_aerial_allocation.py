@@ -141,3 +141,18 @@ def test_allocation_of_weight_and_com_torque_holds_the_vehicle_still():
     tilt_angle = 2 * np.arccos(min(1.0, abs(observation["attitude_quaternion"][0])))
     assert tilt_angle > 0.2
     env.close()
+
+
+def test_thrust_mismatch_and_external_disturbance_change_the_hover():
+    # the task's model-mismatch options act: the nominal hover allocation no longer holds
+    for options, axis, sign in (({"thrust_constant_scale": 1.05}, 2, 1.0), ({"disturbance_force_N": (2.0, 0.0, 0.0)}, 0, 1.0)):
+        env = gymnasium.make(TASK, force_noise_std_N=0.0, **options)
+        base = env.unwrapped
+        observation, _ = env.reset(seed=0)
+        start = observation["body_position_m"].copy()
+        hover = _hover(base)
+        for _ in range(50):
+            observation, *_ = env.step(hover)
+        displacement = observation["body_position_m"] - start
+        assert sign * displacement[axis] > 0.02, (options, displacement)
+        env.close()

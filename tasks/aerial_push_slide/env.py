@@ -101,6 +101,11 @@ class AerialPushSlideOptions(TaskOptions):
     force_filter_cutoff_hz: float = 15.0
     #: arm thrust from the demand projected on the measured tilt (True) or the allocated thrust
     thrust_from_measured_tilt: bool = True
+    #: true rotor thrust constant / the published nominal one (model mismatch; 1 = exact)
+    thrust_constant_scale: float = 1.0
+    #: constant external force on the vehicle's CoM, world frame [N] (unmodelled
+    #: aerodynamics / tether pull; not seen by the FT sensor)
+    disturbance_force_N: tuple[float, ...] = (0.0, 0.0, 0.0)
     #: random initial position offset of the vehicle (uniform per axis, seeded) [m]
     initial_position_noise_m: float = 0.0
     #: episode length; None = the reference's duration
@@ -128,6 +133,11 @@ class AerialPushSlideOptions(TaskOptions):
         require(self.force_noise_std_N >= 0, f"force_noise_std_N must be >= 0, got {self.force_noise_std_N}")
         require(self.force_filter_cutoff_hz > 0, f"force_filter_cutoff_hz must be > 0, got {self.force_filter_cutoff_hz}")
         require(self.initial_position_noise_m >= 0, "initial_position_noise_m must be >= 0")
+        require(0.5 <= self.thrust_constant_scale <= 1.5, f"thrust_constant_scale must be in [0.5, 1.5], got {self.thrust_constant_scale}")
+        require(
+            len(self.disturbance_force_N) == 3 and all(math.isfinite(v) for v in self.disturbance_force_N),
+            f"disturbance_force_N needs 3 finite values, got {self.disturbance_force_N}",
+        )
         require(
             self.episode_duration_s is None or self.episode_duration_s > 0,
             f"episode_duration_s must be > 0 or None, got {self.episode_duration_s}",
@@ -195,6 +205,37 @@ class AerialPushSlideEnv(MujocoTaskEnv):
     model_file = MODEL_FILE
     options_class = AerialPushSlideOptions
     default_camera = "overview"
+    #: figures of ``interaction-bench run`` (world-frame components; with the default
+    #: wall, x is the normal z_S and y the sliding direction x_S)
+    plot_panels = (
+        {
+            "file": "contact_force.png",
+            "title": "contact force",
+            "panels": [
+                {
+                    "series": ["info.ground_truth.normal_force_N", "obs.reference_force_N"],
+                    "ylabel": "normal force [N]",
+                },
+                {"series": ["obs.contact_force_N"], "ylabel": "measured (filtered) [N]"},
+                {
+                    "series": ["info.ground_truth.friction_force_N", "info.ground_truth.sliding"],
+                    "ylabel": "friction [N] / sliding",
+                },
+            ],
+        },
+        {
+            "file": "pose.png",
+            "title": "end-effector pose",
+            "panels": [
+                {"series": ["obs.end_effector_position_m", "obs.reference_position_m"], "ylabel": "position [m]"},
+                {"series": ["obs.attitude_quaternion"], "ylabel": "attitude quaternion"},
+                {
+                    "series": ["info.saturation.force_shortfall_N", "info.saturation.torque_shortfall_N_m"],
+                    "ylabel": "wrench shortfall",
+                },
+            ],
+        },
+    )
 
     # ---------------------------------------------------------------- setup
     @property
@@ -303,6 +344,8 @@ class AerialPushSlideEnv(MujocoTaskEnv):
             sliding_coefficient=config.sliding_friction_coefficient,
             stiffness_N_per_m=config.bristle_stiffness_N_per_m,
         )
+        m.actuator_gainprm[self._rotor_actuators, 0] = config.thrust_constant_scale
+        self._disturbance_force = np.asarray(config.disturbance_force_N, dtype=float)
         self._bristle.reset()
         self._duration = config.episode_duration_s or self._reference_params.duration_s
         # initial pose: end effector at the reference start, reference attitude, hovering
@@ -326,6 +369,7 @@ class AerialPushSlideEnv(MujocoTaskEnv):
         d.act[self._rotor_act] = rotor_thrust
         d.ctrl[self._rotor_actuators] = rotor_thrust
         d.ctrl[self._tilt_actuators] = self._tilt_setpoint
+        d.xfrc_applied[self._vehicle, :3] = self._disturbance_force
         self._rotor_thrust_command = None if config.action_level is ActionLevel.WRENCH else rotor_thrust
         # sensor and contact state
         self._normal_force = 0.0
@@ -563,6 +607,8 @@ class AerialPushSlideEnv(MujocoTaskEnv):
             "phase": ref.PHASES[phase_index],
             "phase_index": phase_index,
             "saturation": dict(self._saturation),
+            # ground truth (metrics only; stripped before a controller sees info). Force
+            # convention as the sensor's: what the end effector exerts on the wall (world)
             "ground_truth": {
                 "normal_force_N": self._normal_force,
                 "contact_force_N": self._true_contact_force_world(),
