@@ -205,6 +205,18 @@ class AerialPushSlideEnv(MujocoTaskEnv):
     model_file = MODEL_FILE
     options_class = AerialPushSlideOptions
     default_camera = "overview"
+
+    @property
+    def video_overlay(self) -> dict[str, Any]:
+        """Strip under the video: the true normal force against the commanded one."""
+        target = self.episode_config.normal_force_N
+        return {
+            "series": "info.ground_truth.normal_force_N",
+            "label": "normal force [N]",
+            "target": target,
+            "target_label": f"commanded {target:g} N",
+        }
+
     #: figures of ``interaction-bench run`` (world-frame components; with the default
     #: wall, x is the normal z_S and y the sliding direction x_S)
     plot_panels = (
