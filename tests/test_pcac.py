@@ -253,7 +253,7 @@ def test_qp_solution_equals_cvxpy_brute_force_with_active_bounds(solver, timing)
     assert result.status == mpc.QP_SOLVED
     # the case exercises the constraints: some inputs on a bound, some not
     assert 0 < result.active_bounds < horizon * 2
-    tolerance = 1e-6 if solver in ("dense", "daqp") else 1e-3  # OSQP: first-order method, eps 1e-6
+    tolerance = 1e-6 if solver in ("dense", "daqp") else 1e-4  # OSQP: first-order method
     np.testing.assert_allclose(result.solution, expected, atol=tolerance * u_max)
     hessian, gradient = problem.qp_data(a, b, x1, u_prev)
     cost = lambda u: 0.5 * u @ hessian @ u + gradient @ u

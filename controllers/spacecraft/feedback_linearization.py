@@ -96,8 +96,10 @@ def feedback_linearizing_torques_from_terms(
     m1 = mass[:2, :2]
     m2 = mass[:2, 2:]
     m0 = mass[2, 2]
-    # M1 M2^-T = (M2^-1 M1^T)^T = (M2^-1 M1)^T (M1 symmetric)
-    m1_m2_inv_t = np.linalg.solve(m2, m1).T
+    # M2^-T by the 2x2 adjugate formula (np.linalg.solve costs ~15 us at this size)
+    det = m2[0, 0] * m2[1, 1] - m2[0, 1] * m2[1, 0]
+    m2_inv_t = np.array([[m2[1, 1], -m2[1, 0]], [-m2[0, 1], m2[0, 0]]]) / det
+    m1_m2_inv_t = m1 @ m2_inv_t
     rhs = (
         coriolis[:2]
         - m1_m2_inv_t @ coriolis[2:]

@@ -33,8 +33,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
+import scipy.linalg.lapack
 import scipy.stats
+
+# raw LAPACK Cholesky (the scipy.linalg wrappers cost ~20 us per call at p = 5)
+_POTRF, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("potrf", "potrs"), (np.zeros(1),))
 
 
 @dataclass(frozen=True)
@@ -68,12 +71,12 @@ def forgetting_statistic(
     numerator_covariance: np.ndarray, denominator_covariance: np.ndarray, constants: FTestConstants
 ) -> float:
     """g of Eq. (51) (Lawley-Hotelling reading, module docstring)."""
-    try:
-        factor = scipy.linalg.cho_factor(denominator_covariance, check_finite=False)
-        trace = float(np.trace(scipy.linalg.cho_solve(factor, numerator_covariance, check_finite=False)))
-    except np.linalg.LinAlgError:
+    factor, info = _POTRF(denominator_covariance, lower=False, clean=False)
+    if info != 0:
         return 0.0  # a singular Sigma_d (e.g. the zero-initialized buffer): no evidence of change
-    if not math.isfinite(trace) or trace < 0.0:
+    solved, info = _POTRS(factor, numerator_covariance, lower=False)
+    trace = float(np.trace(solved))
+    if info != 0 or not math.isfinite(trace) or trace < 0.0:
         return 0.0
     statistic = constants.numerator_window / constants.denominator_window * trace / constants.c
     return math.sqrt(statistic) - math.sqrt(constants.threshold)
@@ -133,15 +136,15 @@ class WindowCovariances:
             self._refresh()
             return
         entering = error - self.shift
-        outer_entering = np.outer(entering, entering)
+        outer_entering = entering[:, None] * entering
         self.sum_d += entering - leaving_d
-        self.outer_d += outer_entering - np.outer(leaving_d, leaving_d)
+        self.outer_d += outer_entering - leaving_d[:, None] * leaving_d
         self.sum_n += entering - leaving_n
-        self.outer_n += outer_entering - np.outer(leaving_n, leaving_n)
+        self.outer_n += outer_entering - leaving_n[:, None] * leaving_n
 
     @staticmethod
     def _covariance(total: np.ndarray, outer: np.ndarray, count: int) -> np.ndarray:
-        return (outer - np.outer(total, total) / count) / (count - 1)
+        return (outer - (total[:, None] * total) / count) / (count - 1)
 
     def numerator_covariance(self) -> np.ndarray:
         """Sigma_{tau_n}: sample covariance of the last tau_n + 1 errors."""

@@ -43,12 +43,20 @@ Solvers (``solver=``), all solving the same QP:
 * ``"osqp_sparse"``: OSQP on the uncondensed sparse QP (inputs and BOCF states
   as variables, dynamics as equality constraints): P is constant, the
   constraint values (Ahat, Bhat) change, so it refactorizes too.
+
+OSQP runs with eps_abs = eps_rel = 1e-9 (condensed) and 1e-8 (sparse; at 1e-9
+it does not converge within 20000 iterations on small test QPs): its
+termination test is relative to ||q||, and at impact |f| reaches ~1e6 with
+cond(H) ~ 1e7, so at 1e-6 it reports "solved" with inputs off by up to 33 (of
+the +-100 range) on QPs recorded in a closed-loop episode; at these settings
+the condensed form is within 0.08 and the sparse form within 5e-5 (see
+``controllers/spacecraft/bench.py``). "Solved inaccurate" counts as a failure.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -60,6 +68,12 @@ TIMINGS = ("next_step", "current_step")
 #: QP status codes reported in diagnostics (0 = solved).
 QP_SOLVED = 0
 QP_FAILED = 1
+
+#: OSQP tolerances per form (see the module docstring for why they are this tight).
+OSQP_DEFAULT_SETTINGS = {
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 1e-9, "max_iter": 20000},
+    "osqp_sparse": {"eps_abs": 1e-8, "eps_rel": 1e-8, "max_iter": 20000},
+}
 
 
 @dataclass(frozen=True)
@@ -74,7 +88,7 @@ class MpcSettings:
     input_max: float = 100.0  # u_max
     timing: str = "next_step"
     solver: str = "dense"
-    osqp_settings: dict = field(default_factory=lambda: {"eps_abs": 1e-6, "eps_rel": 1e-6, "max_iter": 10000})
+    osqp_settings: dict | None = None  # None: OSQP_DEFAULT_SETTINGS[solver]
 
     def __post_init__(self):
         if self.timing not in TIMINGS:
@@ -211,9 +225,10 @@ def _make_solver(settings: MpcSettings, mpc: CondensedMpc):
         return DenseBoxSolver(mpc.lower, mpc.upper)
     if settings.solver == "daqp":
         return DaqpSolver(mpc.lower, mpc.upper)
+    osqp_settings = settings.osqp_settings or OSQP_DEFAULT_SETTINGS[settings.solver]
     if settings.solver == "osqp":
-        return OsqpCondensedSolver(mpc.lower, mpc.upper, settings.osqp_settings)
-    return OsqpSparseSolver(mpc, settings.osqp_settings)
+        return OsqpCondensedSolver(mpc.lower, mpc.upper, osqp_settings)
+    return OsqpSparseSolver(mpc, osqp_settings)
 
 
 def _count_active(solution, lower, upper, tol=1e-5):
@@ -299,9 +314,7 @@ class OsqpCondensedSolver:
         else:
             self._problem.update(q=gradient, Px=hessian[self._csc_rows, self._csc_cols])
         result = self._problem.solve(raise_error=False)
-        ok = result.info.status_val in (
-            self._osqp.SolverStatus.OSQP_SOLVED, self._osqp.SolverStatus.OSQP_SOLVED_INACCURATE
-        )
+        ok = result.info.status_val == self._osqp.SolverStatus.OSQP_SOLVED  # "inaccurate" counts as failed
         if not ok:
             return QpResult(np.zeros(self.lower.size), QP_FAILED, int(result.info.iter), 0.0, 0)
         x = np.asarray(result.x)
@@ -402,9 +415,7 @@ class OsqpSparseSolver:
         else:
             self._problem.update(q=q, l=self.lower, u=self.upper, Ax=a_data)
         result = self._problem.solve(raise_error=False)
-        ok = result.info.status_val in (
-            self._osqp.SolverStatus.OSQP_SOLVED, self._osqp.SolverStatus.OSQP_SOLVED_INACCURATE
-        )
+        ok = result.info.status_val == self._osqp.SolverStatus.OSQP_SOLVED  # "inaccurate" counts as failed
         if not ok:
             return QpResult(np.zeros(self.nu), QP_FAILED, int(result.info.iter), 0.0, 0)
         u = np.asarray(result.x[: self.nu])

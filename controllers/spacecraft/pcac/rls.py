@@ -90,7 +90,7 @@ def structured_rls_update(
     """Eqs. (48)-(49) for P = Pbar kron I_p (module docstring): returns (Theta_{k+1}, Pbar_{k+1})."""
     scaled = covariance_factor / forgetting_factor
     scaled_regressor = scaled @ regressor
-    new_factor = scaled - np.outer(scaled_regressor, scaled_regressor) / (1.0 + regressor @ scaled_regressor)
+    new_factor = scaled - (scaled_regressor[:, None] * scaled_regressor) / (1.0 + regressor @ scaled_regressor)
     error = output - coefficients @ regressor
-    new_coefficients = coefficients + np.outer(error, new_factor @ regressor)
+    new_coefficients = coefficients + error[:, None] * (new_factor @ regressor)
     return new_coefficients, new_factor

@@ -1,0 +1,45 @@
+"""Robust LMI design (39)-(41): discrete-time decay condition at the four vertices."""
+
+import numpy as np
+import pytest
+
+from interaction_bench.controllers.spacecraft import robust_lmi
+
+
+@pytest.mark.parametrize("objective", robust_lmi.LMI_OBJECTIVES)
+def test_closed_loop_spectral_radius_meets_decay_bound_at_all_four_vertices(objective):
+    design = robust_lmi.robust_design(objective=objective)
+    bound = np.exp(-robust_lmi.PAPER_DECAY_RATE_PER_S * robust_lmi.PAPER_SAMPLE_TIME_S)
+    radii = robust_lmi.closed_loop_spectral_radii(
+        design.gain,
+        robust_lmi.PAPER_STIFFNESS_VERTICES_N_PER_M,
+        robust_lmi.PAPER_DAMPING_VERTICES_N_S_PER_M,
+        robust_lmi.PAPER_SAMPLE_TIME_S,
+    )
+    assert radii.shape == (2, 2)
+    assert np.all(radii <= bound + 1e-7), radii
+
+
+def test_default_objective_gives_the_gain_measured_with_clarabel():
+    gain = robust_lmi.robust_design().gain
+    np.testing.assert_allclose(gain, [[-2000.0, 0.0, 0.0], [0.0, -90.6, 0.0528]], atol=2e-3, rtol=5e-3)
+
+
+def test_lyapunov_inequality_40_holds_at_every_vertex():
+    design = robust_lmi.robust_design()
+    contraction = np.exp(-2 * robust_lmi.PAPER_DECAY_RATE_PER_S * robust_lmi.PAPER_SAMPLE_TIME_S)
+    q = design.lyapunov_matrix
+    for row in robust_lmi.vertex_models((300.0, 2.7e5), (0.35, 1e3), 5e-4):
+        for a_d, b_d in row:
+            closed = a_d + b_d @ design.gain
+            residual = closed @ q @ closed.T - contraction * q
+            assert np.linalg.eigvalsh(residual).max() <= 1e-7 * np.abs(q).max()  # Clarabel tolerance
+
+
+def test_design_is_cached_per_process():
+    assert robust_lmi.robust_design() is robust_lmi.robust_design()
+
+
+def test_unknown_objective_is_rejected():
+    with pytest.raises(ValueError):
+        robust_lmi.solve_robust_lmi(objective="min g g.r")
