@@ -34,6 +34,12 @@ Choices the paper leaves open (documented, with options):
   contact's estimate and error statistics); only the regressor history and the
   augmentation restart. ``False`` re-initializes w_0 and P_0 at every contact.
 * No Delta U limits (the paper gives none).
+
+Performance: the per-step matrices are small (100 x 150 at most), where
+OpenBLAS's threading costs more than it gains — on the 2-core machines the QP
+median was 377 us with two BLAS threads and 171 us with one. ``blas_threads=1``
+(default) therefore limits the process's BLAS pool (through threadpoolctl, if
+installed) when the controller is reset; ``None`` leaves it alone.
 """
 
 from __future__ import annotations
@@ -97,8 +103,11 @@ class PcacController(RobustController):
         lmi_objective: str = "max_slack_trace",
         hold_stiffness: float = 2000.0,
         hold_damping: float = 200.0,
+        blas_threads: int | None = 1,
     ) -> None:
         super().__init__(lmi_objective=lmi_objective, hold_stiffness=hold_stiffness, hold_damping=hold_damping)
+        self.blas_threads = blas_threads
+        self._blas_limit = None
         self.order = int(order)
         self.carry_identification = bool(carry_identification)
         self.identifier_options = dict(
@@ -142,6 +151,13 @@ class PcacController(RobustController):
     def reset(self, task_info: Mapping[str, Any]) -> None:
         super().reset(task_info)
         self._reset_episode_state()
+        if self.blas_threads is not None and self._blas_limit is None:
+            try:
+                from threadpoolctl import threadpool_limits
+            except ImportError:  # optional: only speed depends on it
+                pass
+            else:
+                self._blas_limit = threadpool_limits(limits=int(self.blas_threads), user_api="blas")
         if hasattr(self.mpc._solver, "fallback_calls"):
             self.mpc._solver.fallback_calls = 0
 
