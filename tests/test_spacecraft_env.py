@@ -204,3 +204,12 @@ def test_rgb_array_render_offscreen():
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
     assert frame.std() > 5  # not a blank image
     env.close()
+
+
+def test_second_contact_starts_even_if_the_sampler_never_lifted_off():
+    env = gymnasium.make(TASK, scenario="double_linear", ascent_duration=0.2, contact_duration=0.3,
+                         departure_duration=0.1, initial_height=0.01)
+    result = rollout(env, make_controller(TASK, "joint_pd"), seed=0, record_states=False)
+    info = result.trajectory.info
+    assert np.any((info["phase"] == 1) & (info["maneuver"] == 1))
+    assert result.trajectory.terminated and result.metrics["maneuver_2"]["reached_contact"]

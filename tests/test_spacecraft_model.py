@@ -89,3 +89,15 @@ def test_gravity_is_off_and_mujoco_contacts_are_disabled(model):
     assert np.all(model.opt.gravity == 0.0)
     assert model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
     assert np.all(model.geom_contype == 0) and np.all(model.geom_conaffinity == 0)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_closed_form_mass_and_coriolis_equal_eq16_eq24_and_mujoco(model, seed):
+    rng = np.random.default_rng(10 + seed)
+    q, qdot = rng.uniform(-3, 3, size=4), rng.normal(scale=2.0, size=4)
+    params = arm_dynamics.ArmParameters()
+    mass, coriolis = arm_dynamics.mass_matrix_and_coriolis(q, qdot, params)
+    np.testing.assert_allclose(mass, arm_dynamics.mass_matrix(q, params), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(coriolis, arm_dynamics.coriolis_vector(q, qdot, params), rtol=1e-12, atol=1e-9)
+    data = _set_state(model, q, qdot)
+    np.testing.assert_allclose(coriolis, data.qfrc_bias[PAPER_ORDER], atol=1e-9, rtol=1e-9)

@@ -132,3 +132,66 @@ def generalized_force(
     """Q of Eq. (26) for q = [theta1, theta2, x, y]."""
     tau1, tau2 = torques
     return np.array([tau1 + tau2, tau2, friction_force_N, contact_force_N])
+
+
+def mass_matrix_and_coriolis(
+    q: np.ndarray, qdot: np.ndarray, p: ArmParameters
+) -> tuple[np.ndarray, np.ndarray]:
+    """M(q) of Eq. (16) and h = D(q, q_dot) q_dot of Eq. (24) in closed form (the control-loop path).
+
+    Same quantities as :func:`mass_matrix` and :func:`coriolis_vector` (a test
+    checks they agree to rounding), written with the lumped constants of the
+    kinetic energy (15) instead of Jacobian products:
+
+        T = 1/2 m0 |p_dot|^2 + A w1 (p_dot . n1) + B w12 (p_dot . n12)
+            + 1/2 C1 w1^2 + 1/2 C2 w12^2 + C12 w1 w12 cos(theta2),
+
+    with w1 = theta1_dot, w12 = theta1_dot + theta2_dot, n1 = (-sin th1, cos th1),
+    n12 = (-sin th12, cos th12), A = m1 R1 + (m2 + m_sc) L1, B = m2 R2 + m_sc L2,
+    C1 = m1 R1^2 + (m2 + m_sc) L1^2 + I1, C2 = m2 R2^2 + m_sc L2^2 + I2,
+    C12 = (m2 R2 + m_sc L2) L1. Then h = M_dot q_dot - dT/dq (Eqs. 20-24).
+    """
+    theta1, theta2 = float(q[0]), float(q[1])
+    w1, w2, vx, vy = (float(v) for v in qdot)
+    w12 = w1 + w2
+    s1, c1 = np.sin(theta1), np.cos(theta1)
+    s12, c12 = np.sin(theta1 + theta2), np.cos(theta1 + theta2)
+    s2, c2 = np.sin(theta2), np.cos(theta2)
+    upper = p.link2_mass_kg + p.bus_mass_kg
+    a = p.link1_mass_kg * p.link1_com_m + upper * p.link1_length_m
+    b = p.link2_mass_kg * p.link2_com_m + p.bus_mass_kg * p.link2_length_m
+    c1_ = p.link1_mass_kg * p.link1_com_m**2 + upper * p.link1_length_m**2 + p.link1_inertia_kg_m2
+    c2_ = p.link2_mass_kg * p.link2_com_m**2 + p.bus_mass_kg * p.link2_length_m**2 + p.link2_inertia_kg_m2
+    c12_ = b * p.link1_length_m
+    m0 = p.total_mass_kg
+    m13 = -a * s1 - b * s12
+    m14 = a * c1 + b * c12
+    m12 = c2_ + c12_ * c2
+    mass = np.array(
+        [
+            [c1_ + c2_ + 2.0 * c12_ * c2, m12, m13, m14],
+            [m12, c2_, -b * s12, b * c12],
+            [m13, -b * s12, m0, 0.0],
+            [m14, b * c12, 0.0, m0],
+        ]
+    )
+    # time derivatives of the theta-dependent entries
+    d11 = -2.0 * c12_ * s2 * w2
+    d12 = -c12_ * s2 * w2
+    d13 = -a * c1 * w1 - b * c12 * w12
+    d14 = -a * s1 * w1 - b * s12 * w12
+    d23 = -b * c12 * w12
+    d24 = -b * s12 * w12
+    # dT/dtheta1 and dT/dtheta2
+    along12 = b * w12 * (-c12 * vx - s12 * vy)
+    dt_dtheta1 = a * w1 * (-c1 * vx - s1 * vy) + along12
+    dt_dtheta2 = along12 - c12_ * w1 * w12 * s2
+    coriolis = np.array(
+        [
+            d11 * w1 + d12 * w2 + d13 * vx + d14 * vy - dt_dtheta1,
+            d12 * w1 + d23 * vx + d24 * vy - dt_dtheta2,
+            d13 * w1 + d23 * w2,
+            d14 * w1 + d24 * w2,
+        ]
+    )
+    return mass, coriolis

@@ -36,8 +36,7 @@ import numpy as np
 from interaction_bench.controllers.spacecraft.arm_dynamics import (
     TORQUE_MAP,
     ArmParameters,
-    coriolis_vector,
-    mass_matrix,
+    mass_matrix_and_coriolis,
 )
 
 _TORQUE_MAP_INVERSE = np.linalg.inv(TORQUE_MAP)
@@ -59,8 +58,7 @@ class ArmPartition:
 
 def arm_partition(q: np.ndarray, q_dot: np.ndarray, params: ArmParameters) -> ArmPartition:
     """Blocks of M and h (Eq. 30, with the full Coriolis vector) at state (q, q_dot)."""
-    mass = mass_matrix(q, params)
-    coriolis = coriolis_vector(q, q_dot, params)
+    mass, coriolis = mass_matrix_and_coriolis(q, q_dot, params)
     m1 = mass[:2, :2]
     m2 = mass[:2, 2:]
     m0 = float(mass[2, 2])  # = params.total_mass_kg (M's lower-right block is m0 I)
@@ -84,8 +82,7 @@ def feedback_linearizing_torques(
     in m/s^2 (Eq. 33: p_ddot = tau_f for zero friction). ``contact_force_N`` is the
     measured F_c. q = [theta1, theta2, x, y]; x and y do not enter M or h.
     """
-    mass = mass_matrix(q, params)
-    coriolis = coriolis_vector(q, q_dot, params)
+    mass, coriolis = mass_matrix_and_coriolis(q, q_dot, params)
     return feedback_linearizing_torques_from_terms(mass, coriolis, contact_force_N, feedforward)
 
 

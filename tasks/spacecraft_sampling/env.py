@@ -226,8 +226,10 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
                 self._touching = True
                 self._contact_events += 1
                 self._impact_velocity = min(y_dot, -MIN_IMPACT_SPEED_M_S)
-                if self._phase is Phase.DESCENT:
-                    self._set_phase(Phase.CONTACT)
+            if self._phase is Phase.DESCENT:
+                # also when the sampler never lifted off during a short ascent
+                self._impact_velocity = min(y_dot, -MIN_IMPACT_SPEED_M_S)
+                self._set_phase(Phase.CONTACT)
         else:
             self._touching = False
         surface = self._surface
