@@ -196,7 +196,11 @@ def main() -> int:
     out, figures = Path(args.out), Path(args.figures)
     out.mkdir(parents=True, exist_ok=True)
     figures.mkdir(parents=True, exist_ok=True)
-    timings = {} if args.skip_sweeps else run_sweeps(out, args.grid, args.workers)
+    if args.skip_sweeps:  # keep the wall times of the sweeps that produced the results
+        previous = figures / "spacecraft_summary.json"
+        timings = json.loads(previous.read_text()).get("sweep_wall_s", {}) if previous.exists() else {}
+    else:
+        timings = run_sweeps(out, args.grid, args.workers)
     run_singles(out)
     summarize(out, figures, timings)
     print(f"figures and spacecraft_summary.json in {figures}; sweep wall times {timings}")

@@ -1,7 +1,11 @@
 """Shared skeleton of the contact-phase force controllers (robust, PCAC).
 
 Outside the contact phase the task's thrusters fly the bus and the arm is held
-by the joint PD of :mod:`joint_hold` (toward the initial angles). When the
+by the joint PD of :mod:`joint_hold`: toward the initial angles before the first
+contact, and at the configuration where the last contact phase ended afterwards.
+(Driving the arm back to its initial angles while the sampler still touches the
+surface extends it into the surface: a 100-150 N force pulse at departure on the
+stiff surfaces. The paper leaves the departure control to its Ref. [6].) When the
 mission phase becomes *contact*, a subclass supplies the feedforward tau_f
 (the sampler acceleration command of Eq. 33) and the torques come from the
 feedback linearization (31). Torques are clipped to the published
@@ -94,6 +98,7 @@ class ContactForceController(ControllerBase):
         if phase != CONTACT_PHASE:
             if self.in_contact:
                 self.in_contact = False
+                self.hold_target = measurement.theta.copy()  # hold the arm where contact ended
                 self.end_contact()
             self.last_feedforward = np.full(2, np.nan)
             torques = joint_hold_torques(
