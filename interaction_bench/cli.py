@@ -171,9 +171,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             print("sweep needs TASK_ID and --controllers (or --config FILE)", file=sys.stderr)
             return 2
         grid = dict(parse_axis(axis) for axis in args.grid or [])
+        controllers = [c for item in args.controllers for c in item.split(",") if c]
+        controller_options = _parse_controller_options(args.controller_set)
         spec = SweepSpec(
             task_id=args.task_id,
-            controllers=[c for item in args.controllers for c in item.split(",") if c],
+            controllers=controllers,
+            controller_options={c: dict(controller_options) for c in controllers} if controller_options else {},
             grid=grid,
             base_options=dict(parse_assignments(args.set)),
             seeds=[int(s) for item in args.seeds for s in str(item).split(",") if s != ""],
@@ -237,6 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--grid", action="append", metavar="NAME=SPEC",
                        help="axis: name=log:lo:hi:n, name=lin:lo:hi:n or name=a,b,c (repeatable)")
     sweep.add_argument("--set", action="append", metavar="KEY=VALUE", help="fixed task option")
+    sweep.add_argument("--controller-set", action="append", metavar="KEY=VALUE",
+                       help="controller option applied to every controller of the sweep")
     sweep.add_argument("--seeds", action="append", default=[], help="comma-separated seeds (default 0)")
     sweep.add_argument("--metric", action="append", help="metric(s) for the summary figures")
     sweep.add_argument("--config", help="JSON sweep specification instead of the flags")

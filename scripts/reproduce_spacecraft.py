@@ -38,6 +38,19 @@ SWEEPS = {
         "set": ["contact_model=hunt_crossley"],
         "grid": ["stiffness=log:300:2.7e5:{n}", "restitution=lin:0.1:1:{n}"],
     },
+    # sensitivity of the robust-only result to the (garbled) LMI objective of (41)
+    "fig3_robust_lmi_max_slack_bounded": {
+        "set": ["contact_model=kelvin_voigt"],
+        "grid": ["stiffness=log:300:2.7e5:{n}", "damping=log:0.35:1e3:{n}"],
+        "controllers": ["robust"],
+        "controller_set": ["lmi_objective=max_slack_bounded"],
+    },
+    "fig5_robust_lmi_max_slack_bounded": {
+        "set": ["contact_model=hunt_crossley"],
+        "grid": ["stiffness=log:300:2.7e5:{n}", "restitution=lin:0.1:1:{n}"],
+        "controllers": ["robust"],
+        "controller_set": ["lmi_objective=max_slack_bounded"],
+    },
 }
 
 RUNS = {
@@ -57,16 +70,25 @@ def call(args: list[str]) -> None:
 def run_sweeps(out: Path, n: int, workers: int) -> dict[str, float]:
     timings = {}
     for name, spec in SWEEPS.items():
-        args = CLI + ["sweep", TASK, "--controllers", ",".join(CONTROLLERS), "--workers", str(workers),
+        controllers = spec.get("controllers", CONTROLLERS)
+        args = CLI + ["sweep", TASK, "--controllers", ",".join(controllers), "--workers", str(workers),
                       "--out", str(out / name), "--metric", "median_contact_force_N",
                       "--metric", "time_to_within_10pct_s", "--no-progress"]
         for item in spec["set"]:
             args += ["--set", item]
         for axis in spec["grid"]:
             args += ["--grid", axis.format(n=n)]
+        for item in spec.get("controller_set", []):
+            args += ["--controller-set", item]
+        results = out / name / "results.jsonl"
+        fresh = not results.exists() or not results.read_text().strip()
         start = time.perf_counter()
         call(args)
-        timings[name] = time.perf_counter() - start
+        if fresh:  # a resumed sweep's wall time says nothing; keep the complete run's
+            (out / name / "sweep_wall_s.txt").write_text(f"{time.perf_counter() - start:.1f}\n")
+        timing_file = out / name / "sweep_wall_s.txt"
+        if timing_file.exists():
+            timings[name] = float(timing_file.read_text())
     return timings
 
 
@@ -197,8 +219,8 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     figures.mkdir(parents=True, exist_ok=True)
     if args.skip_sweeps:  # keep the wall times of the sweeps that produced the results
-        previous = figures / "spacecraft_summary.json"
-        timings = json.loads(previous.read_text()).get("sweep_wall_s", {}) if previous.exists() else {}
+        timings = {name: float((out / name / "sweep_wall_s.txt").read_text())
+                   for name in SWEEPS if (out / name / "sweep_wall_s.txt").exists()}
     else:
         timings = run_sweeps(out, args.grid, args.workers)
     run_singles(out)
