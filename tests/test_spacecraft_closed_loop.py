@@ -65,3 +65,13 @@ def test_pcac_double_sampling_reaches_force_twice_and_forgets_at_the_second_cont
     window = slice(start, start + 400)
     assert np.nanmin(diag["forgetting_factor"][window]) < 1.0
     assert np.nanmax(diag["covariance_trace"][window]) > 2.0 * diag["covariance_trace"][start - 1]
+
+
+def test_on_hunt_crossley_pcac_holds_25N_where_the_robust_controller_alone_stays_below_half():
+    """Sec. IV.B (Fig. 5): on a mid-stiffness Hunt-Crossley surface the robust median
+    stays below F_d / 2 while PCAC reaches F_d."""
+    surface = dict(contact_model="hunt_crossley", stiffness=2.1e3, restitution=0.5, contact_duration=1.0)
+    robust, pcac = _run("robust", **surface), _run("pcac", **surface)
+    assert robust.metrics["median_contact_force_N"] < 0.5 * DESIRED
+    assert abs(pcac.metrics["median_contact_force_N"] - DESIRED) <= 0.1 * DESIRED
+    assert pcac.metrics["time_to_within_10pct_s"] is not None
