@@ -10,10 +10,11 @@ import time
 from pathlib import Path
 from typing import Any
 
+#: the default demo: PCAC on the paper's stiff Kelvin-Voigt surface (Fig. 4)
 DEFAULT_DEMO = {
     "task_id": "interaction_bench/SpacecraftSampling-v0",
+    "controller": "pcac",
     "options": {"contact_model": "kelvin_voigt", "stiffness": 2e5, "damping": 5.0},
-    "preferred_controllers": ("pcac", "robust", "joint_pd"),
 }
 
 
@@ -129,27 +130,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from interaction_bench.catalog import controllers_for
-
-    available = {c.name for c in controllers_for(DEFAULT_DEMO["task_id"])}
-    import importlib
-
-    controller = None
-    for name in DEFAULT_DEMO["preferred_controllers"]:
-        if name not in available:
-            continue
-        from interaction_bench.catalog import controller_spec
-
-        module = controller_spec(DEFAULT_DEMO["task_id"], name).entry_point.partition(":")[0]
-        try:
-            importlib.import_module(module)
-        except ImportError:
-            continue
-        controller = name
-        break
     record = run_one(
         DEFAULT_DEMO["task_id"],
-        controller,
+        DEFAULT_DEMO["controller"],
         dict(DEFAULT_DEMO["options"]),
         {},
         args.seed,

@@ -25,12 +25,14 @@ import numpy as np
 from interaction_bench.controller import public_info
 
 
-def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
+def flatten(prefix: str, value: Any, out: dict[str, Any]) -> dict[str, Any]:
+    """Flatten nested mappings into ``out`` with dotted keys (``ground_truth.contact_force_N``)."""
     if isinstance(value, Mapping):
         for key, item in value.items():
-            _flatten(f"{prefix}.{key}" if prefix else str(key), item, out)
+            flatten(f"{prefix}.{key}" if prefix else str(key), item, out)
     else:
         out[prefix] = value
+    return out
 
 
 def _numeric(value: Any) -> bool:
@@ -54,7 +56,7 @@ class _SeriesLog:
         flat: dict[str, Any] = {}
         for key, value in record.items():
             if isinstance(value, Mapping):
-                _flatten(str(key), value, flat)
+                flatten(str(key), value, flat)
             else:
                 flat[key] = value
         columns = self.columns

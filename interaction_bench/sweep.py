@@ -38,6 +38,8 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
+from interaction_bench.rollout import flatten
+
 
 # ------------------------------------------------------------------ specs
 @dataclass(frozen=True)
@@ -192,15 +194,6 @@ def _cached_controller(task_id: str, name: str, options: Mapping[str, Any]):
     if key not in _WORKER_CACHE:
         _WORKER_CACHE[key] = make_controller(task_id, name, **options)
     return _WORKER_CACHE[key]
-
-
-def flatten(prefix: str, value: Any, out: dict[str, Any]) -> dict[str, Any]:
-    if isinstance(value, Mapping):
-        for key, item in value.items():
-            flatten(f"{prefix}.{key}" if prefix else str(key), item, out)
-    else:
-        out[prefix] = value
-    return out
 
 
 def execute_run(spec: RunSpec) -> dict[str, Any]:
