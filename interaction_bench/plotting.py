@@ -15,6 +15,10 @@ from typing import Any
 import numpy as np
 
 
+#: panels with more lines than this get no legend (it would cover the plot)
+MAX_LEGEND_ENTRIES = 8
+
+
 def _pyplot():
     import matplotlib
 
@@ -46,22 +50,29 @@ def plot_figure(trajectory, figure: dict[str, Any], out_dir: Path, title_prefix:
     fig, axes = plt.subplots(len(panels), 1, figsize=(8, 2.3 * len(panels)), sharex=True, squeeze=False)
     for ax, (panel, series) in zip(axes[:, 0], panels):
         labels = panel.get("labels", {})
+        lines = 0
         for key, values in series:
             values = np.asarray(values)
             t = _align(trajectory.time_s, values)
             if values.ndim == 1:
                 ax.plot(t, values, lw=1.1, label=labels.get(key, key))
+                lines += 1
             else:
                 flat = values.reshape(values.shape[0], -1)
                 for j in range(flat.shape[1]):
                     ax.plot(t, flat[:, j], lw=1.0, label=f"{labels.get(key, key)}[{j}]")
+                lines += flat.shape[1]
         if "hline" in panel:
             ax.axhline(panel["hline"], color="k", ls="--", lw=0.8)
-        ax.set_ylabel(panel.get("ylabel", ""))
+        ylabel = panel.get("ylabel", "")
+        if lines > MAX_LEGEND_ENTRIES:
+            ylabel = f"{ylabel} ({lines} series)"
+        else:
+            ax.legend(fontsize=7, loc="best", ncol=2)
+        ax.set_ylabel(ylabel, fontsize=8)
         if panel.get("log"):
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="best", ncol=2)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(f"{title_prefix}{figure.get('title', '')}")
     fig.tight_layout()
