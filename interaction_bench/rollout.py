@@ -70,7 +70,8 @@ class _SeriesLog:
                     self.skipped.add(key)
                     continue
                 column = columns[key] = [None] * length
-            column.append(value)
+            # copy arrays: an env or controller may hand out the same buffer every step
+            column.append(value.copy() if isinstance(value, np.ndarray) else value)
         self.length = length + 1
         if len(flat) < len(columns):
             for column in columns.values():

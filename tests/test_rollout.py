@@ -78,3 +78,19 @@ def test_replayed_states_reproduce_the_logged_state():
     frame = base.render_state(traj.states[index])
     assert frame.shape == (48, 64, 3)
     assert base.data.qpos[1] == pytest.approx(traj.info["ground_truth.sampler_y_m"][index])
+
+
+def test_rollout_copies_buffers_that_a_controller_reuses_every_step():
+    class BufferReuser(CountingController):
+        def reset(self, task_info):
+            super().reset(task_info)
+            self.buffer = np.zeros(2)
+
+        def diagnostics(self):
+            self.buffer[:] = [self.calls, -self.calls]  # same array object, new contents
+            return {"buffer": self.buffer}
+
+    env = gymnasium.make(TASK, **SHORT)
+    traj = rollout(env, BufferReuser(), seed=0).trajectory
+    steps = traj.num_steps
+    np.testing.assert_array_equal(traj.diagnostics["buffer"][:, 0], np.arange(1, steps + 1))
