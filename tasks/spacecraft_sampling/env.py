@@ -129,7 +129,6 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
         self._total_mass = float(m.body_subtreemass[self._sampler])
         self._velocity6 = np.zeros(6)
         self._force_bar = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "force_bar")
-        self._replaying = False
         inf = np.inf
         self.observation_space = spaces.Dict(
             {key: spaces.Box(-inf, inf, shape=(1,), dtype=np.float64) for key in OBSERVATION_KEYS}
@@ -206,7 +205,6 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
         self._contact_force = 0.0
         self._friction_force = 0.0
         self._contact_losses = 0
-        self._contact_events = 0
         self._done = False
         self._thrust = np.zeros(2)
         self._update_thrusters()
@@ -222,13 +220,13 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
         y_dot = d.qvel[self._dof["y"]]
         x_dot = d.qvel[self._dof["x"]]
         if y < 0.0:
-            if not self._touching:
-                self._touching = True
-                self._contact_events += 1
+            descending = self._phase is Phase.DESCENT
+            if not self._touching or descending:
+                # y_dot_0 of Eq. (28): a new touch, or the start of a contact phase
+                # when the sampler never lifted off during a short ascent
                 self._impact_velocity = min(y_dot, -MIN_IMPACT_SPEED_M_S)
-            if self._phase is Phase.DESCENT:
-                # also when the sampler never lifted off during a short ascent
-                self._impact_velocity = min(y_dot, -MIN_IMPACT_SPEED_M_S)
+            self._touching = True
+            if descending:
                 self._set_phase(Phase.CONTACT)
         else:
             self._touching = False
@@ -381,17 +379,9 @@ class SpacecraftSamplingEnv(MujocoTaskEnv):
         self.model.geom_size[self._force_bar, 1] = half_height
         self.model.geom_pos[self._force_bar, 1] = half_height
 
-    def _render_current(self) -> np.ndarray:
-        if not self._replaying:
-            self._show_force(self._contact_force)
-        return super()._render_current()
-
-    def render_state(self, state, extra=None):
-        self._replaying = True
-        try:
-            return super().render_state(state, extra)
-        finally:
-            self._replaying = False
+    def render(self):
+        self._show_force(self._contact_force)
+        return super().render()
 
     def _prepare_replay_frame(self, extra) -> None:
         self._show_force(float(extra.get("ground_truth.contact_force_N", 0.0)))
