@@ -83,13 +83,14 @@ import numpy as np
 
 from interaction_bench.mujoco_env import MujocoTaskEnv, check_action, load_model, model_path
 from interaction_bench.options import require
-from interaction_bench.tasks.panda_human import metrics, scenario
+from interaction_bench.tasks.panda_human import metrics, scenario, step_kernel
 from interaction_bench.tasks.panda_human.options import (
     PandaGearAssemblyOptions,
     PandaHumanGuidanceOptions,
 )
 from interaction_bench.tasks.panda_human import parameters as P
 from interaction_bench.tasks.panda_human.human import HumanIntention, tremor_signal
+from interaction_bench.tasks.panda_human.step_kernel import END_OF_EPISODE, INVALID_ACTION, OUT_SIZE, TERMINATED
 from interaction_bench.tasks.panda_human.model_builder import (
     MODEL_FILE_GEAR,
     MODEL_FILE_GUIDANCE,
@@ -109,6 +110,26 @@ FORCE_ARROW_M_PER_N = 0.008
 #: the human's hand, spring and force arrow are drawn this far towards the person (world +x)
 #: from the grasp point, so they do not hide inside the tool
 HUMAN_DRAW_OFFSET_M = np.array([0.075, 0.0, 0.0])
+
+
+#: where step_kernel's output buffer holds the ground truth's scalars (|F_h|, move index, moving, task)
+_TRUTH_SCALARS = step_kernel.TRUTH_SCALARS
+
+
+def _observation_views(buffer: np.ndarray) -> dict[str, np.ndarray]:
+    """The observation dict as views of ``buffer`` (layout of ``PandaHumanEnv._obs_slices``; literal slices: fast)."""
+    return {
+        "joint_position_rad": buffer[0:7],
+        "joint_velocity_rad_s": buffer[7:14],
+        "end_effector_position_m": buffer[14:17],
+        "end_effector_quaternion": buffer[17:21],
+        "end_effector_velocity_m_s": buffer[21:24],
+        "end_effector_angular_velocity_rad_s": buffer[24:27],
+        "interaction_force_N": buffer[27:30],
+        "interaction_torque_N_m": buffer[30:33],
+        "virtual_wall_active": buffer[33:34],
+        "virtual_wall_force_N": buffer[34:37],
+    }
 
 
 def solve_start_posture(
@@ -225,8 +246,9 @@ class PandaHumanEnv(MujocoTaskEnv):
             self._obs_slices.append((key, slice(offset, offset + size)))
             offset += size
         self._obs_size = offset
-        # _observe builds the dict with literal slices of this layout (fast): keep them in step
+        # _observation_views uses literal slices of this layout (fast), step_kernel writes it: keep them in step
         assert [part.start for _, part in self._obs_slices] == [0, 7, 14, 17, 21, 24, 27, 30, 33, 34]
+        assert self._obs_size == step_kernel.OBS_SIZE and step_kernel.TRUTH == 37 and step_kernel.OUT_SIZE == _TRUTH_SCALARS + 7
         self._sensor_size = int(m.nsensordata)
         self._wrench_offset = self._force_adr
         assert self._force_adr == 27 and self._torque_adr == 30 and self._sensor_size == 33, "sensor block layout"
@@ -258,6 +280,32 @@ class PandaHumanEnv(MujocoTaskEnv):
         self._posture_cache: dict[tuple, np.ndarray] = {}
         self._nominal_mjcf = model_path(self.nominal_file).read_text()
         self._setup_task()
+        # the compiled step (step_kernel) when numba and libmujoco are there, else the Python step
+        step_kernel.report_backend()
+        self._kernel = step_kernel.StepKernel(self) if step_kernel.AVAILABLE else None
+
+    def use_compiled(self, enabled: bool) -> None:
+        """Run :mod:`step_kernel` (True, the default where available) or the Python step (False).
+
+        Both give the same trajectories (``tests/test_panda_speed.py``); the
+        switch may happen mid-episode (the state is copied across).
+        """
+        if not enabled:
+            if self._kernel is not None:
+                self._kernel.pull()
+            self._kernel = None
+            return
+        if not step_kernel.AVAILABLE:
+            raise RuntimeError("the compiled Panda step needs numba and libmujoco (INTERACTION_BENCH_NO_NUMBA unset)")
+        if self._kernel is None:
+            self._kernel = step_kernel.StepKernel(self)
+            if self._needs_reset is None:  # mid-episode: take over the current state
+                self._kernel.push()
+
+    def _sync_python_state(self) -> None:
+        """After compiled steps, write the kernel's state back into the Python objects (before reading them)."""
+        if self._kernel is not None:
+            self._kernel.pull()
 
     def _setup_task(self) -> None:
         """Task-specific ids."""
@@ -326,6 +374,8 @@ class PandaHumanEnv(MujocoTaskEnv):
         mujoco.mj_forward(m, d)
         self._after_physics_step()
         self._apply_task_forces()
+        if self._kernel is not None:
+            self._kernel.push()
 
     def _configure_plant(self, config) -> None:
         """Task-specific plant changes at reset (masses, geometry)."""
@@ -338,6 +388,42 @@ class PandaHumanEnv(MujocoTaskEnv):
 
     # ----------------------------------------------------------- the step
     def step(self, action):
+        """One control period: :mod:`step_kernel` in one compiled call where available, else :meth:`_step_python`.
+
+        The compiled step hands out views of one fresh buffer per step (never
+        an array a previous step returned).
+        """
+        kernel = self._kernel
+        if kernel is None:
+            return self._step_python(action)
+        array = np.asarray(action, dtype=np.float64)
+        out = np.empty(OUT_SIZE)
+        was_clipped = False
+        status = INVALID_ACTION
+        if array.shape == (7,) and not self.realism.actuation_active:
+            # checks finiteness and the limits first (then does nothing if they fail)
+            status = step_kernel.advance(array, self.data.time, out, *kernel.arguments)
+        if status == INVALID_ACTION:
+            clipped, was_clipped = self._checked_action(action)  # raises ValueError, clips and counts
+            status = step_kernel.advance(clipped, self.data.time, out, *kernel.arguments)
+        self._failure = self._divergence()
+        self.step_count += 1  # the Python objects are stale from here (StepKernel.pull)
+        if self._failure is not None:
+            kernel.pull()
+            return self._step_result(was_clipped)
+        observation = _observation_views(out)
+        if self.realism.sensing_active:
+            observation = self.realism.measure(observation)
+        terminated = status & TERMINATED != 0
+        truncated = status & END_OF_EPISODE != 0
+        info = self._compiled_info(out, was_clipped)
+        if terminated or truncated:
+            kernel.pull()  # the metrics read the Python objects next
+        return observation, 0.0, terminated, truncated, info
+
+    def _checked_action(self, action) -> tuple[np.ndarray, bool]:
+        """The torques to apply and whether they were clipped: ValueError on a wrong shape, NaN or inf;
+        clipped to the limits (counted); through the realism layer's actuator."""
         array = np.asarray(action, dtype=np.float64)
         in_range = False
         if array.shape == (7,):
@@ -357,6 +443,11 @@ class PandaHumanEnv(MujocoTaskEnv):
             self.action_clipped_count += 1
         if self.realism.actuation_active:
             clipped = np.minimum(np.maximum(self.realism.actuate(clipped), -self._torque_limit), self._torque_limit)
+        return clipped, was_clipped
+
+    def _step_python(self, action):
+        """The reference step (pure Python and MuJoCo's bindings; :mod:`step_kernel` is its compiled twin)."""
+        clipped, was_clipped = self._checked_action(action)
         m, d = self.model, self.data
         self._ctrl[:] = clipped
         for _ in range(self._substeps):
@@ -366,6 +457,10 @@ class PandaHumanEnv(MujocoTaskEnv):
             self._after_physics_step()
         self._failure = self._divergence()
         self.step_count += 1
+        return self._step_result(was_clipped)
+
+    def _step_result(self, was_clipped: bool):
+        """Observation, reward, terminated, truncated, info of the state reached (the Python path)."""
         observation = self._observe()
         if self.realism.sensing_active:
             observation = self.realism.measure(observation)
@@ -374,6 +469,32 @@ class PandaHumanEnv(MujocoTaskEnv):
         terminated = self._failure is None and self._terminated()
         truncated = self._failure is not None or self._end_of_episode()
         return observation, 0.0, terminated, truncated, self._full_info(clipped=was_clipped)
+
+    def _compiled_info(self, out: np.ndarray, was_clipped: bool) -> dict[str, Any]:
+        """``_full_info`` of a compiled step: the ground truth as views of ``out`` (step_kernel's layout)."""
+        scalars = out[_TRUTH_SCALARS:OUT_SIZE].tolist()  # |F_h|, move index, moving, the task's (4)
+        truth = {
+            "human_intention_m": out[37:40],
+            "human_intention_velocity_m_s": out[40:43],
+            "human_stiffness_N_per_m": out[43:46],
+            "human_force_N": out[46:49],
+            "human_force_norm_N": scalars[0],
+            "handle_position_m": out[49:52],
+            "handle_velocity_m_s": out[52:55],
+            "move_index": int(scalars[1]),
+            "moving": scalars[2],
+        }
+        info = self._compiled_task_info(truth, scalars)
+        info["time_s"] = self.data.time
+        info["action_clipped"] = was_clipped
+        info["action_clipped_count"] = self.action_clipped_count
+        if self.realism.deviations:
+            self._add_plant_truth(info)
+        return info
+
+    def _compiled_task_info(self, truth: dict[str, Any], scalars: list[float]) -> dict[str, Any]:
+        """The task's part of ``_info`` from the kernel's task scalars (``scalars[3:]``, ``step_kernel.TASK_SCALARS``)."""
+        raise NotImplementedError
 
     def _warning_counts(self) -> list[int]:
         return self._warning_numbers.tolist()
@@ -497,6 +618,7 @@ class PandaHumanEnv(MujocoTaskEnv):
         return np.array(wrench[:3]), np.array(wrench[3:])
 
     def _observe(self) -> dict[str, np.ndarray]:
+        self._sync_python_state()
         buffer = np.empty(self._obs_size)
         sensors = self._sensordata
         buffer[: self._sensor_size] = sensors
@@ -504,20 +626,10 @@ class PandaHumanEnv(MujocoTaskEnv):
         buffer[offset : offset + 6] = self._world_wrench(*sensors[offset : offset + 6].tolist())
         buffer[33] = self._wall_active
         buffer[34:37] = self._wall_force
-        return {
-            "joint_position_rad": buffer[0:7],
-            "joint_velocity_rad_s": buffer[7:14],
-            "end_effector_position_m": buffer[14:17],
-            "end_effector_quaternion": buffer[17:21],
-            "end_effector_velocity_m_s": buffer[21:24],
-            "end_effector_angular_velocity_rad_s": buffer[24:27],
-            "interaction_force_N": buffer[27:30],
-            "interaction_torque_N_m": buffer[30:33],
-            "virtual_wall_active": buffer[33:34],
-            "virtual_wall_force_N": buffer[34:37],
-        }
+        return _observation_views(buffer)
 
     def _ground_truth(self) -> dict[str, Any]:
+        self._sync_python_state()
         fx, fy, fz = self._force
         intention = self._intention
         # one array for every 3-vector, a view per key (fewer small allocations on the hot path)
@@ -547,13 +659,16 @@ class PandaHumanEnv(MujocoTaskEnv):
         info["action_clipped"] = clipped
         info["action_clipped_count"] = self.action_clipped_count
         if self.realism.deviations:
-            plant = self.realism.ground_truth()
-            if plant:
-                # copies: the realism layer hands out the same arrays every step
-                info["ground_truth"]["plant"] = {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in plant.items()}
+            self._add_plant_truth(info)
         if self._failure is not None:
             info["failure"] = self._failure
         return info
+
+    def _add_plant_truth(self, info: dict[str, Any]) -> None:
+        plant = self.realism.ground_truth()
+        if plant:
+            # copies: the realism layer hands out the same arrays every step
+            info["ground_truth"]["plant"] = {k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in plant.items()}
 
     def _end_of_episode(self) -> bool:
         return self._intention.done or self.data.time >= self._max_duration - 0.5 * self._dt
@@ -597,6 +712,7 @@ class PandaHumanEnv(MujocoTaskEnv):
         }
 
     def compute_metrics(self, trajectory) -> dict[str, Any]:
+        self._sync_python_state()
         return metrics.compute_metrics(trajectory, self._intention.records, self._metrics_context())
 
     def _metrics_context(self) -> dict[str, Any]:
@@ -767,6 +883,10 @@ class PandaHumanGuidanceEnv(PandaHumanEnv):
         info["virtual_wall_lower_m"] = self._wall_lower
         info["virtual_wall_upper_m"] = self._wall_upper
         return info
+
+    def _compiled_task_info(self, truth, scalars):
+        truth["wall_penetration_m"], truth["handle_z_m"], truth["human_intention_z_m"] = scalars[3], scalars[4], scalars[5]
+        return {"ground_truth": truth, "virtual_wall_lower_m": self._wall_lower, "virtual_wall_upper_m": self._wall_upper}
 
     @property
     def task_info(self) -> dict[str, Any]:
@@ -954,6 +1074,12 @@ class PandaGearAssemblyEnv(PandaHumanEnv):
         truth["gear_radial_offset_m"] = self._radial_offset
         truth["contact_force_N"] = self._gear_contact_force()
         return truth
+
+    def _compiled_task_info(self, truth, scalars):
+        truth["seated"], truth["engaged"] = scalars[3], scalars[4]
+        truth["gear_height_above_seat_m"], truth["gear_radial_offset_m"] = scalars[5], scalars[6]
+        truth["contact_force_N"] = self._gear_contact_force()
+        return {"ground_truth": truth}
 
     def _terminated(self) -> bool:
         return self._intention.done and self._seated_time is not None
