@@ -400,12 +400,11 @@ class PandaHumanEnv(MujocoTaskEnv):
         out = np.empty(OUT_SIZE)
         was_clipped = False
         status = INVALID_ACTION
-        if array.shape == (7,) and not self.realism.actuation_active:
-            # checks finiteness and the limits first (then does nothing if they fail)
+        if array.shape == (7,) and not self.realism.actuation_active and self._friction_residual is None:
+            # checks finiteness and the limits first (and does nothing if they fail)
             status = step_kernel.advance(array, self.data.time, out, *kernel.arguments)
         if status == INVALID_ACTION:
-            clipped, was_clipped = self._checked_action(action)  # raises ValueError, clips and counts
-            status = step_kernel.advance(clipped, self.data.time, out, *kernel.arguments)
+            status, was_clipped = self._advance_checked(action, out)
         self._failure = self._divergence()
         self.step_count += 1  # the Python objects are stale from here (StepKernel.pull)
         if self._failure is not None:
@@ -420,6 +419,20 @@ class PandaHumanEnv(MujocoTaskEnv):
         if terminated or truncated:
             kernel.pull()  # the metrics read the Python objects next
         return observation, 0.0, terminated, truncated, info
+
+    def _advance_checked(self, action, out: np.ndarray) -> tuple[int, bool]:
+        """The compiled step's general path: the action checked (ValueError), clipped and through the
+        realism layer; with a friction residual, NumPy evaluates it before each physics step (one per call).
+        Returns the kernel's status and whether the action was clipped."""
+        clipped, was_clipped = self._checked_action(action)
+        arguments = self._kernel.arguments
+        if self._friction_residual is None:
+            return step_kernel.advance(clipped, self.data.time, out, *arguments), was_clipped
+        friction = self._kernel.state[step_kernel.FRICTION_TORQUE : step_kernel.FRICTION_TORQUE + 7]
+        for _ in range(self._substeps):
+            friction[:] = self._low_level_friction()
+            status = step_kernel.advance(clipped, self.data.time, out, *arguments)
+        return status, was_clipped
 
     def _checked_action(self, action) -> tuple[np.ndarray, bool]:
         """The torques to apply and whether they were clipped: ValueError on a wrong shape, NaN or inf;
@@ -563,6 +576,10 @@ class PandaHumanEnv(MujocoTaskEnv):
         """Friction residual (and walls in the guidance task) as joint torques, or None."""
         if self._friction_residual is None:
             return None
+        return self._low_level_friction()
+
+    def _low_level_friction(self) -> np.ndarray:
+        """The plant's friction minus its compensation at the current joint velocity."""
         return -self._friction_residual * P.friction_torque(self._arm_qvel)
 
     def _handle_velocity(self) -> np.ndarray:

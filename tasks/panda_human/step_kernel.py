@@ -18,16 +18,22 @@ layer) instead of a dozen Python functions per physics step.
 
 The same floating-point operations in the same order as the Python path, so
 the two are bit-identical (``tests/test_panda_speed.py`` holds them equal
-over whole episodes of both tasks), with two documented exceptions, both
-from a different libm routine rather than a different formula:
+over whole episodes of both tasks) except for one ground-truth value:
+``gear_radial_offset_m`` comes from the C library's ``hypot`` where Python's
+``math.hypot`` has its own algorithm (one ulp apart for ~1 % of arguments);
+it feeds only the ground truth and the seating test (``< shaft radius``).
+
+Two parts stay in NumPy on purpose, for the same reason (a different libm
+routine would be a different last bit, and the gear's contacts amplify one
+ulp into a different trajectory within seconds):
 
 * the friction residual (only when the plant's friction differs from its
-  compensation: a realism draw or ``friction_compensation=False``) uses
-  ``math.exp`` where the Python path calls NumPy's vectorised ``np.exp``;
-  the two differ by one ulp for about 5 % of arguments on this machine;
-* ``gear_radial_offset_m`` uses the C library's ``hypot`` where Python's
-  ``math.hypot`` has its own algorithm (one ulp apart for ~1 % of
-  arguments); the offset feeds only the ground truth and the seating test.
+  compensation: a realism draw or ``friction_compensation=False``):
+  ``math.exp`` and NumPy's vectorised ``np.exp`` differ by one ulp for about
+  5 % of arguments on this machine, so the env evaluates
+  ``-residual * P.friction_torque(qdot)`` as the Python path does and passes
+  it in (``FRICTION_TORQUE``), one physics step per call;
+* the gear's contact force (ground truth, ``mj_contactForce`` per contact).
 
 How MuJoCo is called: by the addresses of the C functions in the libmujoco
 the Python bindings loaded (the same mechanism as
@@ -93,11 +99,7 @@ TARE_WEIGHT = _slot()  # weight of the tool beyond the sensor [N]
 TARE_LEVER_WEIGHT = _slot()  # the gear's weight (its torque about the grasp point)
 SEAT_TOLERANCE = _slot()
 TORQUE_LIMIT = _slot(7)  # the action's limits [N m]
-FRICTION_RESIDUAL = _slot(7)  # (1 + d_j) - compensated, per joint
-FRICTION_PHI1 = _slot(7)
-FRICTION_PHI2 = _slot(7)
-FRICTION_PHI3 = _slot(7)
-FRICTION_AT_REST = _slot(7)  # phi1 / (1 + exp(-phi2 phi3)), by NumPy as in P.friction_torque
+FRICTION_TORQUE = _slot(7)  # the friction residual's torque for the next physics step, set by the env (NumPy)
 # the env's per-step state (PandaHumanEnv attributes of the same meaning)
 FORCE = _slot(3)  # _force: F_h applied at the handle
 GOAL = _slot(3)  # _goal: the intention with tremor
@@ -131,7 +133,7 @@ STATE_SIZE = _SIZE["state"]
 IX_GEAR_TASK = 0  # 0: guidance (virtual walls), 1: gear assembly
 IX_WALLS_ON = 1
 IX_DAMPED = 2
-IX_FRICTION = 3  # a friction residual is applied
+IX_FRICTION = 3  # a friction residual is applied (FRICTION_TORQUE; one physics step per call)
 IX_HANDLE_SITE = 4
 IX_SENSOR_SITE = 5
 IX_HANDLE_BODY = 6
@@ -431,10 +433,7 @@ def _apply_task_forces(addresses, time_s, st, ix, moves, tremor, jacp, sensordat
         for j in range(7):
             torque = 0.0
             if friction:
-                qd = qvel[j]
-                phi1 = st[FRICTION_PHI1 + j]
-                tau_f = phi1 / (1.0 + math.exp(-st[FRICTION_PHI2 + j] * (qd + st[FRICTION_PHI3 + j]))) - st[FRICTION_AT_REST + j]
-                torque = -st[FRICTION_RESIDUAL + j] * tau_f
+                torque = st[FRICTION_TORQUE + j]
             if walls:
                 torque = torque + wall * jacp[2, j] if friction else wall * jacp[2, j]
             qfrc[j] = torque
@@ -628,7 +627,6 @@ class StepKernel:
             ix[IX_SEAT_SITE] = env._seat_site
             ix[IX_GEAR_CENTER_SITE] = env._gear_center_site
             ix[IX_SHAFT_TOP_SITE] = env._shaft_top_site
-        ix[IX_SUBSTEPS] = env._substeps
         ix[IX_TREMOR_LAST] = env._tremor_last
         st[DT] = env._dt
         st[STIFFNESS_BASE : STIFFNESS_BASE + 3] = env._stiffness_base_list
@@ -641,14 +639,8 @@ class StepKernel:
         st[TARE_WEIGHT] = env._tare_weight_N
         st[TARE_LEVER_WEIGHT] = env._tare_lever_weight_N
         st[SEAT_TOLERANCE] = getattr(env, "_seat_tolerance", 0.0)
-        if env._friction_residual is not None:
-            phi1, phi2, phi3 = (np.asarray(v, dtype=float) for v in
-                                (P.FRICTION_PHI1_N_M, P.FRICTION_PHI2_S_PER_RAD, P.FRICTION_PHI3_RAD_S))
-            st[FRICTION_RESIDUAL : FRICTION_RESIDUAL + 7] = env._friction_residual
-            st[FRICTION_PHI1 : FRICTION_PHI1 + 7] = phi1
-            st[FRICTION_PHI2 : FRICTION_PHI2 + 7] = phi2
-            st[FRICTION_PHI3 : FRICTION_PHI3 + 7] = phi3
-            st[FRICTION_AT_REST : FRICTION_AT_REST + 7] = phi1 / (1.0 + np.exp(-phi2 * phi3))
+        # with a friction residual the env evaluates it with NumPy before each physics step (one per call)
+        ix[IX_SUBSTEPS] = 1 if env._friction_residual is not None else env._substeps
         self.tremor = np.ascontiguousarray(env._tremor, dtype=float)
         # per-step state
         st[FORCE : FORCE + 3] = env._force
