@@ -210,6 +210,52 @@ def test_gear_goes_down_the_shaft_only_when_aligned_within_the_clearance_and_cha
     assert height == pytest.approx(P.SHAFT_LENGTH_M, abs=0.001)
 
 
+def test_gear_contact_force_truth_is_the_force_the_last_physics_step_solved():
+    """``contact_force_N`` = sum over fixture contacts of ``mj_contactForce`` right after that step's ``mj_step2``.
+
+    Recomputed on a copy of the state before each step, with the forces the
+    step applied. (Reading the contacts after ``mj_step1`` instead pairs the new
+    contacts with the old solve: off by up to ~1e6 N when the contact set changes.)
+    """
+    import copy
+
+    env = gymnasium.make(GEAR, approach_duration_s=1.0, descent_duration_s=1.0, dwell_s=0.1)
+    base = env.unwrapped  # the compiled path where available (test_panda_speed: the Python path gives the same)
+    controller = make_controller(GEAR, "admittance")
+    observation, info = env.reset(seed=0)
+    controller.reset(base.task_info)
+    m, d = base.model, base.data
+    fixtures = base._fixture_geoms
+    checked = changes = 0
+    previous_ncon = 0
+    wrench = np.zeros(6)
+    while True:
+        action = controller.act(observation, {k: v for k, v in info.items() if k != "ground_truth"})
+        before = copy.copy(d) if d.ncon else None  # the step solves the contacts found at its start
+        observation, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            break
+        if before is None:
+            assert not np.any(info["ground_truth"]["contact_force_N"]), "no contact in the step, no contact force"
+            continue
+        before.ctrl[:], before.xfrc_applied[:], before.qfrc_applied[:] = d.ctrl, d.xfrc_applied, d.qfrc_applied
+        mujoco.mj_step2(m, before)
+        expected = np.zeros(3)
+        for i in range(before.ncon):
+            contact = before.contact[i]
+            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
+            if g1 in fixtures or g2 in fixtures:
+                mujoco.mj_contactForce(m, before, i, wrench)
+                on_geom2 = contact.frame.reshape(3, 3).T @ wrench[:3]  # the force on geom2, world frame
+                expected += -on_geom2 if g2 in fixtures else on_geom2
+        np.testing.assert_allclose(info["ground_truth"]["contact_force_N"], expected, rtol=1e-9, atol=1e-9)
+        checked += 1
+        changes += d.ncon != previous_ncon
+        previous_ncon = d.ncon
+    assert info["ground_truth"]["seated"] == 1.0 and checked > 300 and changes > 20, (checked, changes)
+    env.close()
+
+
 # ------------------------------------------------------- contract
 def test_bad_actions_and_options_raise_value_errors():
     env = gymnasium.make(GUIDANCE)

@@ -114,6 +114,7 @@ HUMAN_DRAW_OFFSET_M = np.array([0.075, 0.0, 0.0])
 
 #: where step_kernel's output buffer holds the ground truth's scalars (|F_h|, move index, moving, task)
 _TRUTH_SCALARS = step_kernel.TRUTH_SCALARS
+_GEAR_CONTACT_FORCE = step_kernel.GEAR_CONTACT_FORCE
 
 
 def _observation_views(buffer: np.ndarray) -> dict[str, np.ndarray]:
@@ -248,7 +249,7 @@ class PandaHumanEnv(MujocoTaskEnv):
         self._obs_size = offset
         # _observation_views uses literal slices of this layout (fast), step_kernel writes it: keep them in step
         assert [part.start for _, part in self._obs_slices] == [0, 7, 14, 17, 21, 24, 27, 30, 33, 34]
-        assert self._obs_size == step_kernel.OBS_SIZE and step_kernel.TRUTH == 37 and step_kernel.OUT_SIZE == _TRUTH_SCALARS + 7
+        assert self._obs_size == step_kernel.OBS_SIZE and step_kernel.TRUTH == 37 and step_kernel.OUT_SIZE == _TRUTH_SCALARS + 10
         self._sensor_size = int(m.nsensordata)
         self._wrench_offset = self._force_adr
         assert self._force_adr == 27 and self._torque_adr == 30 and self._sensor_size == 33, "sensor block layout"
@@ -485,7 +486,7 @@ class PandaHumanEnv(MujocoTaskEnv):
 
     def _compiled_info(self, out: np.ndarray, was_clipped: bool) -> dict[str, Any]:
         """``_full_info`` of a compiled step: the ground truth as views of ``out`` (step_kernel's layout)."""
-        scalars = out[_TRUTH_SCALARS:OUT_SIZE].tolist()  # |F_h|, move index, moving, the task's (4)
+        scalars = out[_TRUTH_SCALARS:_GEAR_CONTACT_FORCE].tolist()  # |F_h|, move index, moving, the task's (4)
         truth = {
             "human_intention_m": out[37:40],
             "human_intention_velocity_m_s": out[40:43],
@@ -497,7 +498,7 @@ class PandaHumanEnv(MujocoTaskEnv):
             "move_index": int(scalars[1]),
             "moving": scalars[2],
         }
-        info = self._compiled_task_info(truth, scalars)
+        info = self._compiled_task_info(out, truth, scalars)
         info["time_s"] = self.data.time
         info["action_clipped"] = was_clipped
         info["action_clipped_count"] = self.action_clipped_count
@@ -505,7 +506,7 @@ class PandaHumanEnv(MujocoTaskEnv):
             self._add_plant_truth(info)
         return info
 
-    def _compiled_task_info(self, truth: dict[str, Any], scalars: list[float]) -> dict[str, Any]:
+    def _compiled_task_info(self, out: np.ndarray, truth: dict[str, Any], scalars: list[float]) -> dict[str, Any]:
         """The task's part of ``_info`` from the kernel's task scalars (``scalars[3:]``, ``step_kernel.TASK_SCALARS``)."""
         raise NotImplementedError
 
@@ -901,7 +902,7 @@ class PandaHumanGuidanceEnv(PandaHumanEnv):
         info["virtual_wall_upper_m"] = self._wall_upper
         return info
 
-    def _compiled_task_info(self, truth, scalars):
+    def _compiled_task_info(self, out, truth, scalars):
         truth["wall_penetration_m"], truth["handle_z_m"], truth["human_intention_z_m"] = scalars[3], scalars[4], scalars[5]
         return {"ground_truth": truth, "virtual_wall_lower_m": self._wall_lower, "virtual_wall_upper_m": self._wall_upper}
 
@@ -981,7 +982,7 @@ class PandaGearAssemblyEnv(PandaHumanEnv):
         self._tare_weight_N = (P.HANDLE_MASS_KG + P.GEAR_MASS_KG) * P.GRAVITY_M_S2
         self._tare_lever_body = self._gear_body
         self._tare_lever_weight_N = P.GEAR_MASS_KG * P.GRAVITY_M_S2
-        self._contact6 = np.zeros(6)
+        self._gear_cfrc_force = self.data.cfrc_ext[self._gear_body, 3:6]  # view (see _gear_contact_force)
         self._seat_xpos = self.data.site_xpos[self._seat_site]
         self._gear_xpos = self.data.site_xpos[self._gear_center_site]
         m.geom_rgba[m.geom("human_hand").id, 3] = 0.9
@@ -1066,22 +1067,19 @@ class PandaGearAssemblyEnv(PandaHumanEnv):
         return (float(seat[0] - centre[0]), float(seat[1] - centre[1]))
 
     def _gear_contact_force(self) -> np.ndarray:
-        """Total force the fixtures (shaft, shoulder, table) exert on the gear, world frame.
+        """Total contact force on the gear in the last physics step, world frame (only the fixtures touch it).
 
-        MuJoCo's contact normal (first row of ``contact.frame``) points from
-        geom1 to geom2 and ``mj_contactForce`` gives the force on geom2 in that
-        frame (geom1 gets the opposite).
+        MuJoCo's ``cfrc_ext`` of the gear body: the external spatial force
+        from the contacts solved in that step's ``mj_step2`` (computed there for
+        the FT sensor); its linear part does not depend on the reference
+        point. Not ``mj_contactForce`` over ``data.contact`` here: after
+        ``mj_step1`` those are the *new* state's contacts, with constraint rows
+        laid out anew, and ``efc_force`` still holds the last solve's (stale,
+        or leftover arena memory when the contact set changed).
+        ``tests/test_panda_env.py`` checks it against ``mj_contactForce`` summed
+        right after ``mj_step2``.
         """
-        d = self.data
-        total = np.zeros(3)
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            g1, g2 = int(contact.geom[0]), int(contact.geom[1])
-            if g1 in self._fixture_geoms or g2 in self._fixture_geoms:
-                mujoco.mj_contactForce(self.model, d, i, self._contact6)
-                force_on_geom2 = contact.frame.reshape(3, 3).T @ self._contact6[:3]
-                total += -force_on_geom2 if g2 in self._fixture_geoms else force_on_geom2
-        return total
+        return self._gear_cfrc_force.copy()
 
     def _ground_truth(self) -> dict[str, Any]:
         truth = super()._ground_truth()
@@ -1092,10 +1090,10 @@ class PandaGearAssemblyEnv(PandaHumanEnv):
         truth["contact_force_N"] = self._gear_contact_force()
         return truth
 
-    def _compiled_task_info(self, truth, scalars):
+    def _compiled_task_info(self, out, truth, scalars):
         truth["seated"], truth["engaged"] = scalars[3], scalars[4]
         truth["gear_height_above_seat_m"], truth["gear_radial_offset_m"] = scalars[5], scalars[6]
-        truth["contact_force_N"] = self._gear_contact_force()
+        truth["contact_force_N"] = out[_GEAR_CONTACT_FORCE : _GEAR_CONTACT_FORCE + 3]
         return {"ground_truth": truth}
 
     def _terminated(self) -> bool:

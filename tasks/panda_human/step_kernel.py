@@ -23,17 +23,14 @@ over whole episodes of both tasks) except for one ground-truth value:
 ``math.hypot`` has its own algorithm (one ulp apart for ~1 % of arguments);
 it feeds only the ground truth and the seating test (``< shaft radius``).
 
-Two parts stay in NumPy on purpose, for the same reason (a different libm
-routine would be a different last bit, and the gear's contacts amplify one
-ulp into a different trajectory within seconds):
-
-* the friction residual (only when the plant's friction differs from its
-  compensation: a realism draw or ``friction_compensation=False``):
-  ``math.exp`` and NumPy's vectorised ``np.exp`` differ by one ulp for about
-  5 % of arguments on this machine, so the env evaluates
-  ``-residual * P.friction_torque(qdot)`` as the Python path does and passes
-  it in (``FRICTION_TORQUE``), one physics step per call;
-* the gear's contact force (ground truth, ``mj_contactForce`` per contact).
+One part stays in NumPy on purpose: the friction residual (only when the
+plant's friction differs from its compensation: a realism draw or
+``friction_compensation=False``). ``math.exp`` and NumPy's vectorised
+``np.exp`` differ by one ulp for about 5 % of arguments on this machine, and
+the gear's contacts amplify one ulp into a visibly different trajectory
+within seconds; so the env evaluates ``-residual * P.friction_torque(qdot)``
+as the Python path does and passes it in (``FRICTION_TORQUE``), one physics
+step per call.
 
 How MuJoCo is called: by the addresses of the C functions in the libmujoco
 the Python bindings loaded (the same mechanism as
@@ -148,7 +145,8 @@ IX_NV = 14  # sizes of the MjData arrays
 IX_NSITE = 15
 IX_NBODY = 16
 IX_NSENSORDATA = 17
-IX_SIZE = 18
+IX_GEAR_BODY = 18
+IX_SIZE = 19
 
 # ------------------------------------------- move table (one row per move)
 M_END = 0  # 3: Move.end_m
@@ -171,7 +169,8 @@ OBS_SIZE = 37  # the observation, in PandaHumanEnv._obs_slices order
 TRUTH = OBS_SIZE  # ground-truth 3-vectors: intention, its velocity, K_h, F_h, handle position, velocity
 TRUTH_SCALARS = TRUTH + 18  # |F_h|, move index, moving, then the task's scalars (below)
 TASK_SCALARS = TRUTH_SCALARS + 3  # guidance: penetration, handle z, intention z; gear: seated, engaged, height, radial
-OUT_SIZE = TASK_SCALARS + 4
+GEAR_CONTACT_FORCE = TASK_SCALARS + 4  # 3: cfrc_ext of the gear (force part)
+OUT_SIZE = GEAR_CONTACT_FORCE + 3
 
 # status returned by advance()
 INVALID_ACTION = -1  # nothing was done: the action is non-finite or beyond the torque limits
@@ -244,8 +243,8 @@ AVAILABLE = numba is not None and len(_ADDRESSES) == 3 and all(a is not None for
 # writes (MjData's, fixed for the data's lifetime, and the kernel's Jacobian buffer). One int64 vector
 # instead of nine array arguments: numba's dispatcher costs about 70 ns per array argument.
 A_STEP1, A_STEP2, A_JAC_SITE, A_MODEL, A_DATA = range(5)
-A_SENSORDATA, A_SITE_XPOS, A_SITE_XMAT, A_XIPOS, A_CTRL, A_QVEL, A_XFRC, A_QFRC, A_JACP = range(5, 14)
-A_SIZE = 14
+A_SENSORDATA, A_SITE_XPOS, A_SITE_XMAT, A_XIPOS, A_CFRC_EXT, A_CTRL, A_QVEL, A_XFRC, A_QFRC, A_JACP = range(5, 15)
+A_SIZE = 15
 
 
 def report_backend() -> None:
@@ -462,7 +461,7 @@ def _gear_state(time_s, st, ix, site_xpos):
         st[SEATED_TIME] = time_s
 
 
-def _observe(st, ix, sensordata, site_xpos, site_xmat, xipos, out):
+def _observe(st, ix, sensordata, site_xpos, site_xmat, xipos, cfrc_ext, out):
     """``PandaHumanEnv._observe`` (with ``_world_wrench``) and the ground truth, into ``out`` (OUT_* layout)."""
     for i in range(33):
         out[i] = sensordata[i]
@@ -507,11 +506,14 @@ def _observe(st, ix, sensordata, site_xpos, site_xmat, xipos, out):
         out[TASK_SCALARS + 1] = st[ENGAGED]
         out[TASK_SCALARS + 2] = st[HEIGHT_ABOVE_SEAT]
         out[TASK_SCALARS + 3] = st[RADIAL_OFFSET]
+        for a in range(3):  # PandaGearAssemblyEnv._gear_contact_force
+            out[GEAR_CONTACT_FORCE + a] = cfrc_ext[ix[IX_GEAR_BODY], 3 + a]
     else:
         out[TASK_SCALARS] = st[WALL_PENETRATION]
         out[TASK_SCALARS + 1] = pz
         out[TASK_SCALARS + 2] = st[GOAL + 2]
-        out[TASK_SCALARS + 3] = 0.0
+        for k in range(TASK_SCALARS + 3, OUT_SIZE):
+            out[k] = 0.0
 
 
 def _advance(action, time_s, out, addresses, st, ix, moves, tremor):
@@ -530,6 +532,7 @@ def _advance(action, time_s, out, addresses, st, ix, moves, tremor):
     site_xpos = numba.carray(float_pointer(addresses[A_SITE_XPOS]), (nsite, 3))
     site_xmat = numba.carray(float_pointer(addresses[A_SITE_XMAT]), (nsite, 9))
     xipos = numba.carray(float_pointer(addresses[A_XIPOS]), (nbody, 3))
+    cfrc_ext = numba.carray(float_pointer(addresses[A_CFRC_EXT]), (nbody, 6))
     ctrl = numba.carray(float_pointer(addresses[A_CTRL]), 7)
     qvel = numba.carray(float_pointer(addresses[A_QVEL]), nv)
     xfrc = numba.carray(float_pointer(addresses[A_XFRC]), (nbody, 6))
@@ -546,7 +549,7 @@ def _advance(action, time_s, out, addresses, st, ix, moves, tremor):
         call_mj_step(addresses[A_STEP1], addresses[A_MODEL], addresses[A_DATA])
         if gear:
             _gear_state(time_s, st, ix, site_xpos)
-    _observe(st, ix, sensordata, site_xpos, site_xmat, xipos, out)
+    _observe(st, ix, sensordata, site_xpos, site_xmat, xipos, cfrc_ext, out)
     status = 0
     done = st[FINISHED] != 0.0
     if gear and done and not math.isnan(st[SEATED_TIME]):
@@ -588,8 +591,8 @@ class StepKernel:
         self.index = np.zeros(IX_SIZE, dtype=np.int64)
         self.jacp = np.zeros((3, m.nv))
         # the arrays the kernel works on, by address: they must stay alive as long as this object
-        self._arrays = (d.sensordata, d.site_xpos, d.site_xmat, d.xipos, d.ctrl, d.qvel, d.xfrc_applied, d.qfrc_applied,
-                        self.jacp)
+        self._arrays = (d.sensordata, d.site_xpos, d.site_xmat, d.xipos, d.cfrc_ext, d.ctrl, d.qvel, d.xfrc_applied,
+                        d.qfrc_applied, self.jacp)
         for array in self._arrays:
             assert array.flags.c_contiguous and array.dtype == np.float64
         self.addresses = np.array([*_ADDRESSES, int(m._address), int(d._address), *(a.ctypes.data for a in self._arrays)],
@@ -627,6 +630,7 @@ class StepKernel:
             ix[IX_SEAT_SITE] = env._seat_site
             ix[IX_GEAR_CENTER_SITE] = env._gear_center_site
             ix[IX_SHAFT_TOP_SITE] = env._shaft_top_site
+            ix[IX_GEAR_BODY] = env._gear_body
         ix[IX_TREMOR_LAST] = env._tremor_last
         st[DT] = env._dt
         st[STIFFNESS_BASE : STIFFNESS_BASE + 3] = env._stiffness_base_list
