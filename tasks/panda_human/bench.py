@@ -15,7 +15,12 @@
   least disturbed blocks of each kind);
 * ``panda.gear_*``: the same for ``PandaGearAssembly-v0`` with the gear in
   contact with the shaft during the insertion (a more expensive MuJoCo step);
-  ``panda.gear_in_contact`` checks that it still was at the end.
+  ``panda.gear_in_contact`` checks that it still was at the end;
+* ``panda.compiled``: 1 when these ran the compiled step (:mod:`step_kernel`;
+  0 without numba); ``panda.env_step_cost_mj_steps_python``: the guidance
+  figure for the Python reference step (``use_compiled(False)``), same
+  closed loop; ``panda.step_kernel_first_call_s``: the first ``env.step``
+  of the process (numba compiles the kernel, or loads it from its disk cache).
 """
 
 from __future__ import annotations
@@ -74,7 +79,15 @@ def run_benchmarks(quick: bool = False) -> dict[str, float]:
     results: dict[str, float] = {}
     # guidance: after 1.5 s the human is moving the handle up (first slow move); ~4 s of episode
     env = gymnasium.make(GUIDANCE)
+    results["panda.compiled"] = float(env.unwrapped._kernel is not None)
+    observation, _ = env.reset(seed=0)
+    start = time.perf_counter()
+    env.step(np.zeros(7))
+    results["panda.step_kernel_first_call_s"] = time.perf_counter() - start
     env_rate, mj_rate, ratio, fastest = _interleaved(env, 1500, blocks, 50)
+    if results["panda.compiled"]:
+        env.unwrapped.use_compiled(False)
+        results["panda.env_step_cost_mj_steps_python"] = _interleaved(env, 1500, blocks // 2, 50)[2]
     env.close()
     results["panda.env_steps_per_s"] = env_rate
     results["panda.mj_steps_per_s"] = mj_rate
