@@ -46,6 +46,15 @@ observation's pose and twist are therefore those of the returned state; the
 FT reading is the sample taken in the last physics step (under the force
 that acted over it).
 
+Two implementations of that step, bit-identical (``tests/test_panda_speed.py``):
+the readable Python reference (:meth:`PandaHumanEnv._step_python`:
+:meth:`~PandaHumanEnv._apply_task_forces`, :class:`human.HumanIntention`,
+``_observe``, ``_ground_truth``), and :mod:`step_kernel`, the same
+operations compiled with numba in one call per control period (MuJoCo's C
+functions by address), used whenever numba is available
+(``INTERACTION_BENCH_NO_NUMBA=1`` or ``env.unwrapped.use_compiled(False)``
+selects the reference).
+
 Observations (Dict, world = robot base frame unless noted)
 ----------------------------------------------------------
 ``joint_position_rad`` (7), ``joint_velocity_rad_s`` (7),
@@ -68,7 +77,8 @@ Ground truth (``info["ground_truth"]``, metrics only): the intention
 ``human_intention_m`` (tremor included) and its velocity, the true
 stiffness ``human_stiffness_N_per_m``, the applied ``human_force_N``, the
 handle's true ``handle_position_m`` / ``handle_velocity_m_s``, the wall
-penetration, and in the gear task the gear's state.
+penetration, and in the gear task the gear's state and the contact force on
+it in the last physics step.
 """
 
 from __future__ import annotations
