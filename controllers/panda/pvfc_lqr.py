@@ -88,6 +88,7 @@ class PvfcLqrOptions(ControllerOptions):
     q2: float = option(PAPER_Q2, low=0.0, high=1e3, doc="LQR weight on x", source=f"{SOURCE} Sec. 4.4.3")
     beta: float = option(PAPER_BETA, low=0.0, high=1.0, doc="beta_u of the robust Riccati equation (30)", source=f"{SOURCE} Sec. 4.4.3")
     stiffness_uncertainty_fraction: float = option(0.5, low=-0.9, high=0.9, doc="U_Kh / K_h in A(U) (27) and F_u (31); the paper's +-0.5 (the sign picks the design corner)", source=f"{SOURCE} Sec. 4.4.3")
+    lqr_force_limit_N: float | None = option(None, unit="N", low=0.0, low_open=True, high=1e4, doc="clip the force error the LQR integrates to +-this (per axis) before (33); None = the paper (the whole measured force, contact impacts included). A change of method for rigid contact (gear task): see docs/panda_results.md", source="this project (docs/panda_results.md, Contact)")
     respect_virtual_walls: bool = option(True, doc="bound the LQR setpoint by task_info's virtual walls (with anti-windup)", source=f"{SOURCE} Remark 4")
     # ---- PVFC (Sec. 4.4.1) ----
     total_energy_J: float = option(10.0, unit="J", low=0.6, high=1e4, doc="E_bar, kinetic energy of the augmented system", source=f"{SOURCE} Sec. 4.4.1")
@@ -178,6 +179,7 @@ class PvfcLqrController(ControllerBase):
             self.laws[i] = RobustLqrSetpoint(
                 o.mass_kg, damping_from_ratio(o.mass_kg, o.stiffness_N_per_m, o.damping_ratio), o.stiffness_N_per_m,
                 human_stiffness[i], o.stiffness_uncertainty_fraction * human_stiffness[i], o.q1, o.q2, o.q3, o.beta,
+                force_error_limit_N=o.lqr_force_limit_N,
             )
         self.wall_axis = None
         if o.respect_virtual_walls and walls:
@@ -272,5 +274,6 @@ class PvfcLqrController(ControllerBase):
             "pvfc_budget_limited_steps": self.pvfc.budget_limited_steps,
             "pvfc_injected_energy_J": self.pvfc.injected_energy_J,
             "torque_clipped_steps": self.clipped_steps,
+            "lqr_force_limited_steps": {AXES[i]: law.limited_steps for i, law in self.laws.items()},
             "max_joint_tracking_error_rad": self.max_tracking_error_rad,
         }

@@ -135,7 +135,10 @@ class RobustLqrSetpoint:
         q3: float,
         beta: float,
         desired_force_N: float = 0.0,
+        force_error_limit_N: float | None = None,
     ) -> None:
+        if force_error_limit_N is not None and not (math.isfinite(force_error_limit_N) and force_error_limit_N > 0.0):
+            raise ValueError(f"force_error_limit_N must be None or finite and > 0, got {force_error_limit_N!r}")
         self.riccati = solve_robust_riccati(
             mass_kg, damping_N_s_per_m, stiffness_N_per_m, human_stiffness_N_per_m,
             stiffness_uncertainty_N_per_m, q1, q2, q3, beta,
@@ -143,8 +146,10 @@ class RobustLqrSetpoint:
         g = setpoint_gain(self.riccati, mass_kg, stiffness_N_per_m)
         self.gain_velocity, self.gain_position, self.gain_force_integral = (float(v) for v in g)
         self.desired_force_N = float(desired_force_N)
+        self.force_error_limit_N = None if force_error_limit_N is None else float(force_error_limit_N)
         self.origin_m = 0.0
         self.force_error_integral_N_s = 0.0
+        self.limited_steps = 0
 
     @property
     def gain(self) -> np.ndarray:
@@ -153,10 +158,25 @@ class RobustLqrSetpoint:
     def reset(self, origin_m: float) -> None:
         self.origin_m = float(origin_m)
         self.force_error_integral_N_s = 0.0
+        self.limited_steps = 0
 
     def update(self, position_m: float, velocity_m_s: float, human_force_N: float, dt_s: float) -> float:
-        """One control period: integrate e_F = F^d - F_h, return x^d = origin - b^T S eta."""
-        self.force_error_integral_N_s += (self.desired_force_N - human_force_N) * dt_s
+        """One control period: integrate e_F = F^d - F_h, return x^d = origin - b^T S eta.
+
+        A force impulse ``J`` [N s] steps ``x^d`` by ``g3 J`` with ``g3 = sqrt(q3 + beta^2)``
+        (``b^T S e_3 = (K_t/M_t) S13`` and ``S13 = sqrt(q3 + beta^2)/omega^2``, (35)), whatever
+        K_t and zeta_t are. With ``force_error_limit_N`` (a change of method, off by
+        default: the paper integrates the whole measured force) ``e_F`` is clipped to
+        +-limit before it is integrated -- the largest force attributed to the human's
+        intention; what a rigid contact adds beyond it (an impact's kN-per-ms sample) is
+        not integrated into the setpoint (docs/panda_results.md, "Contact").
+        """
+        error = self.desired_force_N - human_force_N
+        limit = self.force_error_limit_N
+        if limit is not None and not -limit <= error <= limit:
+            error = limit if error > limit else -limit
+            self.limited_steps += 1
+        self.force_error_integral_N_s += error * dt_s
         return self.origin_m - (
             self.gain_velocity * velocity_m_s
             + self.gain_position * (position_m - self.origin_m)
