@@ -4,6 +4,11 @@
   (all three loops, MuJoCo dynamics terms included) over a closed-loop guidance
   episode (one slow up-and-down), and each divided by the raw ``mj_step`` of the
   same Panda model measured in the same run (``..._over_mj_step``);
+* ``panda.pvfc_lqr_reference_step_us_median`` (``_over_mj_step``): the same closed loop with
+  ``fast_path=False`` (the readable numpy step the compiled one is checked against),
+  the before/after of controllers/panda/fast.py in one run;
+* ``panda.pvfc_lqr_compile_s``: the first ``act`` (numba compiles the fast path, ~5 s, or
+  loads it from its disk cache, ~0.4 s), not part of the figures above;
 * ``panda.pvfc_lqr_raw_mj_step_us``: that raw ``mj_step`` (median over repeats);
 * ``panda.pvfc_lqr_realtime_factor``: simulated / wall seconds of the whole
   closed loop (physics, task, controller);
@@ -50,13 +55,21 @@ def run_benchmarks(quick: bool = False) -> dict:
     env.reset(seed=0)
     mj_step_us = raw_mj_step_us(env, steps=500 if quick else 2000)
     controller = make_controller(TASK_ID, "pvfc_lqr")
+    observation, _ = env.reset(seed=0)
+    controller.reset(env.unwrapped.task_info)
+    start = time.perf_counter()
+    controller.act(observation, {})  # compiles the fast path, or loads it from numba's disk cache
+    compile_s = time.perf_counter() - start
     start = time.perf_counter()
     result = rollout(env, controller, seed=0, record_states=False, max_steps=1000 if quick else None)
     wall = time.perf_counter() - start
     step_us = result.trajectory.controller_time_s * 1e6
     simulated = float(result.trajectory.time_s[-1] - result.trajectory.time_s[0])
-    env.close()
     median, p99 = float(np.median(step_us)), float(np.percentile(step_us, 99))
+    reference = rollout(env, make_controller(TASK_ID, "pvfc_lqr", fast_path=False), seed=0, record_states=False,
+                        max_steps=1000 if quick else 3000)
+    reference_median = float(np.median(reference.trajectory.controller_time_s * 1e6))
+    env.close()
     out = {
         "panda.pvfc_lqr_step_us_median": median,
         "panda.pvfc_lqr_step_us_p99": p99,
@@ -64,6 +77,10 @@ def run_benchmarks(quick: bool = False) -> dict:
         "panda.pvfc_lqr_step_us_median_over_mj_step": median / mj_step_us,
         "panda.pvfc_lqr_step_us_p99_over_mj_step": p99 / mj_step_us,
         "panda.pvfc_lqr_realtime_factor": simulated / wall,
+        "panda.pvfc_lqr_reference_step_us_median": reference_median,
+        "panda.pvfc_lqr_reference_step_us_median_over_mj_step": reference_median / mj_step_us,
+        "panda.pvfc_lqr_compiled": bool(controller._fast is not None),
+        "panda.pvfc_lqr_compile_s": compile_s,
     }
     queries = 6 if quick else 30
     names, lower, upper = tuning_box(TASK_ID, "pvfc_lqr")

@@ -34,6 +34,7 @@ while the setpoint is held at a wall. Rendering the walls is the task's job.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -41,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from interaction_bench.controller import ControllerBase
+from interaction_bench.controllers.panda import fast
 from interaction_bench.controllers.panda.impedance import (
     CartesianImpedance,
     ImpedanceParameters,
@@ -65,6 +67,7 @@ from interaction_bench.controllers.panda.rigid_body import RigidBodyModel
 from interaction_bench.controllers.panda.setpoint_law import RobustLqrSetpoint
 from interaction_bench.options import ControllerOptions, option, require
 
+LOGGER = logging.getLogger("interaction_bench.pvfc_lqr")
 SOURCE = "papers/002"
 AXES = "xyz"
 
@@ -102,6 +105,8 @@ class PvfcLqrOptions(ControllerOptions):
     clik_gain_per_s: float = option(50.0, unit="1/s", low=0.0, high=1e3, doc="closed-loop IK gain added to (21) (drift-free q^d)", source="this project")
     nullspace_gain_per_s: float = option(1.0, unit="1/s", low=0.0, high=100.0, doc="null-space pull of q^d to the start posture", source="this project")
     pseudo_inverse_damping: float = option(0.01, low=0.0, high=1.0, doc="lambda of J^T (J J^T + lambda^2 I)^-1", source="this project")
+    # ---- implementation ----
+    fast_path: bool = option(True, doc="run the compiled (numba) control step when numba is installed; equal to the reference (numpy) path to rounding (tests/test_panda_controller_fast.py)", source="this project (controllers/panda/fast.py)")
 
     def validate(self) -> None:
         require(self.energy_budget_J <= 1e4, "energy_budget_J too large")
@@ -133,6 +138,25 @@ class PvfcLqrController(ControllerBase):
         self.options = PvfcLqrOptions().updated(options)
         self._model_key = None
         self.robot: RigidBodyModel | None = None
+        self._fast: fast.FastState | None = None
+        self._fast_dirty = False
+
+    # The loops' state objects. With the compiled path the state lives in flat arrays
+    # (:class:`fast.FastState`); reading one of these brings the objects up to date.
+    def _synced(self, name: str):
+        if self._fast_dirty:
+            self._fast.store(self)
+            self._fast_dirty = False
+        return getattr(self, name)
+
+    impedance = property(lambda self: self._synced("_impedance"), doc="the middle loop (19)-(20)")
+    reference = property(lambda self: self._synced("_reference"), doc="the joint reference (21)")
+    pvfc = property(lambda self: self._synced("_pvfc"), doc="the inner loop (3)-(18)")
+    laws = property(lambda self: self._synced("_laws"), doc="the LQR setpoint law (33) per LQR axis")
+    setpoint = property(lambda self: self._synced("_setpoint"), doc="the impedance setpoint x^d [m]")
+    clipped_steps = property(lambda self: self._synced("_clipped_steps"))
+    max_tracking_error_rad = property(lambda self: self._synced("_max_tracking_error_rad"))
+    last_torque = property(lambda self: self._synced("_last_torque"))
 
     # -------------------------------------------------------------- reset
     def reset(self, task_info: Mapping[str, Any]) -> None:
@@ -150,7 +174,7 @@ class PvfcLqrController(ControllerBase):
         if position_limits is not None:
             lower = np.asarray(position_limits[0], dtype=float) + 0.01
             upper = np.asarray(position_limits[1], dtype=float) - 0.01
-        self.reference = JointReference(
+        self._reference = JointReference(
             self.robot,
             JointReferenceParameters(o.clik_gain_per_s, o.pseudo_inverse_damping, o.nullspace_gain_per_s),
             lower, upper,
@@ -165,7 +189,7 @@ class PvfcLqrController(ControllerBase):
         for i in self.lqr_axis_indices:
             stiffness[i] = o.stiffness_N_per_m
             damping_ratio[i] = o.damping_ratio
-        self.impedance = CartesianImpedance(ImpedanceParameters(
+        self._impedance = CartesianImpedance(ImpedanceParameters(
             translational_mass_kg=(o.mass_kg,) * 3,
             translational_stiffness_N_per_m=tuple(stiffness),
             translational_damping_ratio=tuple(damping_ratio),
@@ -174,9 +198,9 @@ class PvfcLqrController(ControllerBase):
             rotational_damping_ratio=(o.rotational_damping_ratio,) * 3,
         ))
         human_stiffness = np.asarray(task_info["human_stiffness_nominal_N_per_m"], dtype=float)
-        self.laws = {}
+        self._laws = {}
         for i in self.lqr_axis_indices:
-            self.laws[i] = RobustLqrSetpoint(
+            self._laws[i] = RobustLqrSetpoint(
                 o.mass_kg, damping_from_ratio(o.mass_kg, o.stiffness_N_per_m, o.damping_ratio), o.stiffness_N_per_m,
                 human_stiffness[i], o.stiffness_uncertainty_fraction * human_stiffness[i], o.q1, o.q2, o.q3, o.beta,
                 force_error_limit_N=o.lqr_force_limit_N,
@@ -185,7 +209,7 @@ class PvfcLqrController(ControllerBase):
         if o.respect_virtual_walls and walls:
             self.wall_axis = AXES.index(walls["axis"])
             self.wall_bounds = (float(walls["lower_m"]), float(walls["upper_m"]))
-        self.pvfc = PassiveVelocityFieldController(
+        self._pvfc = PassiveVelocityFieldController(
             PvfcParameters(
                 total_energy_J=o.total_energy_J, flywheel_mass=o.flywheel_mass, feedback_gain=o.feedback_gain,
                 field_gains=tuple(o.field_gains), energy_kp_per_s=o.energy_kp_per_s,
@@ -194,37 +218,87 @@ class PvfcLqrController(ControllerBase):
             self.robot.n,
         )
         self._started = False
-        self.clipped_steps = 0
-        self.max_tracking_error_rad = 0.0
-        self.setpoint = np.zeros(3)
-        self.last_torque = np.zeros(self.robot.n)
+        self._clipped_steps = 0
+        self._max_tracking_error_rad = 0.0
+        self._setpoint = np.zeros(3)
+        self._last_torque = np.zeros(self.robot.n)
+        use_fast = o.fast_path and fast.AVAILABLE and self.robot.n == fast.N and self.robot.all_dofs
+        if o.fast_path and not fast.AVAILABLE and not PvfcLqrController._warned_no_numba:
+            LOGGER.warning("numba is not installed: pvfc_lqr runs its reference (numpy) path")
+            PvfcLqrController._warned_no_numba = True
+        self._fast = fast.FastState() if use_fast else None
+        self._fast_dirty = False
+
+    _warned_no_numba = False
+    _zero3 = np.zeros(3)
 
     def _start(self, q: np.ndarray, q_dot: np.ndarray) -> None:
-        position, rotation = self.reference.reset(q)
-        self.impedance.reset(position, rotation)
+        position, rotation = self._reference.reset(q)
+        self._impedance.reset(position, rotation)
         self.initial_position = position.copy()
-        self.setpoint = position.copy()
-        for i, law in self.laws.items():
+        self._setpoint = position.copy()
+        for i, law in self._laws.items():
             law.reset(position[i])
         self.robot.update(q, q_dot)
-        self.pvfc.reset_fictitious(self.robot.mass_matrix, q_dot)
+        self._pvfc.reset_fictitious(self.robot.mass_matrix, q_dot)
         self._started = True
+        if self._fast is not None:
+            self._fast.load(self)
 
     # ---------------------------------------------------------------- act
     def act(self, observation: Mapping[str, Any], info: Mapping[str, Any]) -> np.ndarray:
+        if self._fast is not None:
+            return self._act_fast(observation)
+        return self._act_reference(observation)
+
+    def _act_fast(self, observation: Mapping[str, Any]) -> np.ndarray:
+        """The compiled step (:mod:`fast`): the same math as :meth:`_act_reference`."""
+        q = np.asarray(observation["joint_position_rad"], dtype=float)
+        q_dot = np.asarray(observation["joint_velocity_rad_s"], dtype=float)
+        force = np.asarray(observation["interaction_force_N"], dtype=float)
+        torque_measured = observation.get("interaction_torque_N_m")
+        torque_measured = self._zero3 if torque_measured is None else np.asarray(torque_measured, dtype=float)
+        if not math.isfinite(float(q.sum() + q_dot.sum())):
+            raise ValueError("pvfc_lqr: non-finite observation")
+        if not self._started:
+            if not math.isfinite(float(force.sum() + torque_measured.sum())):
+                raise ValueError("pvfc_lqr: non-finite observation")
+            self._start(q, q_dot)
+        state = self._fast
+        s, p, c = state.s, state.p, state.c
+        if fast.outer_middle(s, p, c, force, torque_measured) != 0:
+            raise ValueError("pvfc_lqr: non-finite observation")
+        robot = self.robot
+        robot.site_pose_and_jacobian_into(s[fast.S_Q : fast.S_Q + fast.N], state.site_position, state.site_rotation,
+                                          state.jacobian)
+        robot.update(q, q_dot)
+        mass_matrix = robot.mass_matrix
+        status = fast.reference_field(s, p, c, q, q_dot, mass_matrix, state.site_position, state.site_rotation,
+                                      state.jacobian)
+        if status == 2:
+            raise FloatingPointError("PVFC velocity field is not finite")
+        if status == 3:
+            raise np.linalg.LinAlgError("Singular matrix")
+        robot.coriolis_times_into(state.field, state.coriolis_field)
+        fast.pvfc_finish(s, p, c, q, q_dot, mass_matrix, state.coriolis_field)
+        self._fast_dirty = True
+        return state.torque.copy()
+
+    def _act_reference(self, observation: Mapping[str, Any]) -> np.ndarray:
+        """The readable step: LQR, impedance, joint reference, PVFC (the modules' own code)."""
         q = np.asarray(observation["joint_position_rad"], dtype=float)
         q_dot = np.asarray(observation["joint_velocity_rad_s"], dtype=float)
         force = np.asarray(observation["interaction_force_N"], dtype=float)
         torque_measured = np.asarray(observation.get("interaction_torque_N_m", np.zeros(3)), dtype=float)
-        if not math.isfinite(float(q.sum() + q_dot.sum() + force.sum())):  # a NaN or inf anywhere propagates
+        if not math.isfinite(float(q.sum() + q_dot.sum() + force.sum() + torque_measured.sum())):  # a NaN or inf anywhere propagates
             raise ValueError("pvfc_lqr: non-finite observation")
         if not self._started:
             self._start(q, q_dot)
         dt = self.dt
-        impedance = self.impedance
+        impedance = self._impedance
         # 1. outer loop: the LQR deforms the impedance setpoint
         setpoint = self.initial_position.copy()
-        for i, law in self.laws.items():
+        for i, law in self._laws.items():
             value = law.update(impedance.position[i], impedance.velocity[i], force[i], dt)
             if i == self.wall_axis:
                 lower, upper = self.wall_bounds
@@ -232,48 +306,60 @@ class PvfcLqrController(ControllerBase):
                     value = min(max(value, lower), upper)
                     law.hold_output(value, impedance.position[i], impedance.velocity[i])
             setpoint[i] = value
-        self.setpoint = setpoint
+        self._setpoint = setpoint
         # 2. middle loop: impedance dynamics and the joint reference (21)
         impedance.step(force, torque_measured, setpoint, dt)
-        reference = self.reference
+        reference = self._reference
         reference.step(impedance.position, impedance.rotation, impedance.twist, dt)
         # 3. inner loop: PVFC on the nominal model's M(q), C(q, q_dot)
         robot = self.robot
         robot.update(q, q_dot)
-        torque = self.pvfc.torque(q, q_dot, robot.mass_matrix, robot.coriolis_times,
+        torque = self._pvfc.torque(q, q_dot, robot.mass_matrix, robot.coriolis_times,
                                   reference.q, reference.q_dot, reference.q_ddot, dt)
         limits = self.torque_limits
         if np.any(np.abs(torque) > limits):
-            self.clipped_steps += 1
+            self._clipped_steps += 1
             torque = np.minimum(np.maximum(torque, -limits), limits)
-            self.pvfc.set_applied_torque(torque)
+            self._pvfc.set_applied_torque(torque)
         error = float(np.max(np.abs(q - reference.q)))
-        if error > self.max_tracking_error_rad:
-            self.max_tracking_error_rad = error
-        self.last_torque = torque
+        if error > self._max_tracking_error_rad:
+            self._max_tracking_error_rad = error
+        self._last_torque = torque
         return torque
 
     # ------------------------------------------------------- diagnostics
     def diagnostics(self) -> Mapping[str, Any]:
-        last = self.pvfc.last
+        state = self._fast
+        if state is not None and self._started:  # every step: read the flat state, no sync
+            st = state.s
+            return {
+                "setpoint_m": st[fast.S_SETPOINT : fast.S_SETPOINT + 3],
+                "compliant_position_m": st[fast.S_POS : fast.S_POS + 3],
+                "joint_reference_rad": st[fast.S_Q : fast.S_Q + fast.N],
+                "pvfc_energy_J": float(st[fast.S_LAST_ENERGY]),
+                "pvfc_injected_energy_J": float(st[fast.S_INJECTED]),
+                "pvfc_energy_saturated": float(st[fast.S_LAST_SATURATED]),
+            }
+        last = self._pvfc.last
         return {
-            "setpoint_m": self.setpoint,
-            "compliant_position_m": self.impedance.position,
-            "joint_reference_rad": self.reference.q,
+            "setpoint_m": self._setpoint,
+            "compliant_position_m": self._impedance.position,
+            "joint_reference_rad": self._reference.q,
             "pvfc_energy_J": last.get("energy_J", math.nan),
             "pvfc_injected_energy_J": last.get("injected_energy_J", math.nan),
             "pvfc_energy_saturated": last.get("energy_saturated", 0.0),
         }
 
     def episode_metrics(self) -> Mapping[str, Any]:
+        self._synced("_pvfc")
         return {
-            "riccati_gain": {AXES[i]: law.gain.tolist() for i, law in self.laws.items()},
+            "riccati_gain": {AXES[i]: law.gain.tolist() for i, law in self._laws.items()},
             "lqr_axes": "".join(AXES[i] for i in self.lqr_axis_indices),
-            "pvfc_saturated_steps": self.pvfc.saturated_steps,
-            "pvfc_flywheel_empty_steps": self.pvfc.empty_steps,
-            "pvfc_budget_limited_steps": self.pvfc.budget_limited_steps,
-            "pvfc_injected_energy_J": self.pvfc.injected_energy_J,
-            "torque_clipped_steps": self.clipped_steps,
-            "lqr_force_limited_steps": {AXES[i]: law.limited_steps for i, law in self.laws.items()},
-            "max_joint_tracking_error_rad": self.max_tracking_error_rad,
+            "pvfc_saturated_steps": self._pvfc.saturated_steps,
+            "pvfc_flywheel_empty_steps": self._pvfc.empty_steps,
+            "pvfc_budget_limited_steps": self._pvfc.budget_limited_steps,
+            "pvfc_injected_energy_J": self._pvfc.injected_energy_J,
+            "torque_clipped_steps": self._clipped_steps,
+            "lqr_force_limited_steps": {AXES[i]: law.limited_steps for i, law in self._laws.items()},
+            "max_joint_tracking_error_rad": self._max_tracking_error_rad,
         }

@@ -43,7 +43,8 @@ class RigidBodyModel:
         self.qpos_index = np.array([model.jnt_qposadr[j] for j in joint_ids])
         self.dof_index = np.array([model.jnt_dofadr[j] for j in joint_ids])
         self.n = len(joint_ids)
-        self._all_dofs = self.n == model.nv and np.array_equal(self.dof_index, np.arange(model.nv))
+        self._all_dofs = (self.n == model.nv == model.nq and np.array_equal(self.dof_index, np.arange(model.nv))
+                           and np.array_equal(self.qpos_index, np.arange(model.nq)))
         self.site_id = -1
         if site_name is not None:
             self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site_name)
@@ -55,6 +56,14 @@ class RigidBodyModel:
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         self.velocity = np.zeros(self.n)
+        self._plus = np.zeros(model.nv)
+        self._minus = np.zeros(model.nv)
+        self._bias_minus = np.zeros(model.nv)
+
+    @property
+    def all_dofs(self) -> bool:
+        """The model's dofs are exactly the controlled joints, in order (the buffer-filling methods need it)."""
+        return self._all_dofs
 
     # ---------------------------------------------------------------- dynamics
     def update(self, q: np.ndarray, q_dot: np.ndarray) -> None:
@@ -84,6 +93,20 @@ class RigidBodyModel:
         """C(q, q_dot) v, by polarization of the RNE quadratic form (module docstring)."""
         return 0.25 * (self._quadratic(self.velocity + v) - self._quadratic(self.velocity - v))
 
+    def coriolis_times_into(self, v: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`coriolis_times` written into ``out`` (all-dof models; no temporary arrays)."""
+        model, data = self.model, self.data
+        np.add(self.velocity, v, out=self._plus)
+        np.subtract(self.velocity, v, out=self._minus)
+        data.qvel[:] = self._plus
+        mujoco.mj_comVel(model, data)
+        mujoco.mj_rne(model, data, 0, self._bias)
+        data.qvel[:] = self._minus
+        mujoco.mj_comVel(model, data)
+        mujoco.mj_rne(model, data, 0, self._bias_minus)
+        np.subtract(self._bias, self._bias_minus, out=out)
+        out *= 0.25
+
     def coriolis_vector(self) -> np.ndarray:
         """C(q, q_dot) q_dot."""
         return self._quadratic(self.velocity)
@@ -102,3 +125,14 @@ class RigidBodyModel:
         jacobian[:3] = self._jacp[:, self.dof_index]
         jacobian[3:] = self._jacr[:, self.dof_index]
         return data.site_xpos[self.site_id].copy(), data.site_xmat[self.site_id].reshape(3, 3).copy(), jacobian
+
+    def site_pose_and_jacobian_into(self, q: np.ndarray, position: np.ndarray, rotation: np.ndarray,
+                                    jacobian: np.ndarray) -> None:
+        """:meth:`site_pose_and_jacobian` written into the given (3,), (3, 3), (6, n) buffers (all-dof models)."""
+        data = self.kinematics_data
+        data.qpos[:] = q
+        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
+        mujoco.mj_jacSite(self.model, data, jacobian[:3], jacobian[3:], self.site_id)
+        position[:] = data.site_xpos[self.site_id]
+        rotation.flat[:] = data.site_xmat[self.site_id]
