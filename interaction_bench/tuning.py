@@ -219,7 +219,11 @@ def tuning_box(task_id: str, controller: str) -> tuple[tuple[str, ...], tuple[fl
 
 
 def simulated_users_module(task_id: str):
-    """The task package's ``simulated_users`` module (by convention, next to its env)."""
+    """The task package's ``simulated_users`` module (by convention, next to its env).
+
+    Its ``sample_users(seed, n, inconsistency_probability=..., task=task_id)`` returns users
+    whose ``task_options`` are valid for ``task_id``.
+    """
     import importlib
 
     from interaction_bench.catalog import task_spec
@@ -229,14 +233,6 @@ def simulated_users_module(task_id: str):
         return importlib.import_module(f"{package}.simulated_users")
     except ImportError:
         raise ValueError(f"task {task_id} has no simulated users ({package}.simulated_users)") from None
-
-
-def task_options_for(task_id: str, options: Mapping[str, Any]) -> dict[str, Any]:
-    """The subset of ``options`` the task declares (a population may carry options of a sibling task)."""
-    from interaction_bench.catalog import task_options_class
-
-    known = set(task_options_class(task_id).field_names())
-    return {k: v for k, v in options.items() if k in known}
 
 
 def cli_tune(args) -> int:
@@ -255,9 +251,9 @@ def cli_tune(args) -> int:
     names, lower, upper = tuning_box(args.task_id, args.controller)
     task_options = dict(parse_assignments(args.set))
     users = simulated_users_module(args.task_id).sample_users(args.user_seed, args.user + 1,
-                                                               inconsistency_probability=args.inconsistency)
+                                                               inconsistency_probability=args.inconsistency,
+                                                               task=args.task_id)
     user = users[args.user]
-    user.task_options = task_options_for(args.task_id, user.task_options)
     validate_task_options(args.task_id, {**task_options, **user.task_options})
     problem = TuningProblem(args.task_id, args.controller, names, lower, upper,
                             task_options=task_options)

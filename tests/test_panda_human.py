@@ -103,18 +103,28 @@ def test_tremor_is_seeded_band_limited_and_scaled():
     assert np.all(human.tremor_signal(np.random.default_rng(0), 1.0, 1e-3, 0.0) == 0.0)
 
 
-def test_population_is_reproducible_within_the_papers_stiffness_bounds_and_valid_for_both_tasks():
+def test_population_is_reproducible_within_the_papers_stiffness_bounds_and_valid_for_the_task_asked_for():
+    guidance, gear_task = "interaction_bench/PandaHumanGuidance-v0", "interaction_bench/PandaGearAssembly-v0"
     first, again, other = population.sample_humans(7, 12), population.sample_humans(7, 12), population.sample_humans(8, 12)
     assert first == again and first != other and len(first) == 12
     scales = np.array([h["human_stiffness_scale"] for h in first])
     assert scales.min() >= 0.5 and scales.max() <= 1.5 and scales.std() > 0.1  # U_Kh = +-50 %, really spread
-    for person in first[:3]:
-        validate_task_options("interaction_bench/PandaHumanGuidance-v0", person)
-    gear = population.sample_humans(7, 12, task="interaction_bench/PandaGearAssembly-v0")
+    gear = population.sample_humans(7, 12, task=gear_task)
+    assert population.sample_humans(7, 12, task=guidance) == first
     for person, gear_person in zip(first, gear):
-        validate_task_options("interaction_bench/PandaGearAssembly-v0", gear_person)
+        validate_task_options(guidance, person)  # task=None: valid for both tasks, every person
+        validate_task_options(gear_task, person)
+        validate_task_options(gear_task, gear_person)  # task=gear: valid for the gear task ...
+        with pytest.raises(ValueError, match="aiming_error_std_m"):  # ... and not for the guidance task
+            validate_task_options(guidance, gear_person)
         assert {k: gear_person[k] for k in person} == person  # the same people, plus the gear-task traits
-        assert "aiming_error_std_m" in gear_person and "aiming_error_std_m" not in person
+        assert set(gear_person) - set(person) == {"aiming_error_std_m", "correction_time_constant_s"}
+        # one person in the other task: exactly the traits that task accepts
+        assert population.human_options(gear_person, guidance) == person
+        assert population.human_options(gear_person, gear_task) == gear_person
+        assert population.human_options(person, gear_task) == person
+    with pytest.raises(ValueError, match="not traits"):
+        population.human_options({**first[0], "human_stiffnes_scale": (1.0, 1.0, 1.0)}, guidance)
     with pytest.raises(ValueError):
         population.sample_humans(0, -1)
     with pytest.raises(ValueError):

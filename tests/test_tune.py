@@ -49,6 +49,20 @@ def test_population_spans_reactive_to_stable_and_is_seeded():
         SimulatedUser("x", {}, blended_weights(0.5), 0.5, inconsistency_probability=0.7)
 
 
+def test_users_carry_the_traits_of_the_task_they_are_sampled_for():
+    pytest.importorskip("interaction_bench.tasks.panda_human.env")
+    from interaction_bench.catalog import validate_task_options
+
+    guidance, gear = "interaction_bench/PandaHumanGuidance-v0", "interaction_bench/PandaGearAssembly-v0"
+    for_guidance, for_gear = sample_users(0, 10, task=guidance), sample_users(0, 10, task=gear)
+    for a, b in zip(for_guidance, for_gear):
+        validate_task_options(guidance, a.task_options)
+        validate_task_options(gear, b.task_options)
+        assert "correction_time_constant_s" in b.task_options  # the person's own, not the task default
+        assert (a.name, a.weights, a.seed) == (b.name, b.weights, b.seed)  # the same users
+        assert {k: b.task_options[k] for k in a.task_options} == a.task_options  # the same people
+
+
 def test_tune_cli_rejects_bad_input_with_exit_2(capsys):
     assert main(["tune", "interaction_bench/SpacecraftSampling-v0", "--controller", "robust", "--out", "/tmp/x"]) == 2
     assert main(["tune", "interaction_bench/PandaHumanGuidance-v0", "--controller", "pvfc_lqr", "--queries", "1",

@@ -49,7 +49,7 @@ def run_benchmarks(quick: bool = False) -> dict:
     import interaction_bench  # noqa: F401 (registers the tasks)
     from interaction_bench import make_controller, rollout
     from interaction_bench.tasks.panda_human.simulated_users import sample_users
-    from interaction_bench.tuning import TuningProblem, make_tuning_backend, run_tuning, task_options_for, tuning_box
+    from interaction_bench.tuning import TuningProblem, make_tuning_backend, run_tuning, tuning_box
 
     env = gymnasium.make(TASK_ID, **EPISODE)
     env.reset(seed=0)
@@ -84,8 +84,7 @@ def run_benchmarks(quick: bool = False) -> dict:
     }
     queries = 6 if quick else 30
     names, lower, upper = tuning_box(TASK_ID, "pvfc_lqr")
-    user = sample_users(0, 1)[0]
-    user.task_options = task_options_for(TASK_ID, user.task_options)
+    user = sample_users(0, 1, task=TASK_ID)[0]
     backend = make_tuning_backend(2)
     try:
         summary = run_tuning(TuningProblem(TASK_ID, "pvfc_lqr", names, lower, upper, task_options=TUNING_EPISODE),

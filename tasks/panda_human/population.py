@@ -1,11 +1,19 @@
 """A seeded population of simulated humans for evaluation (CORE_API §3).
 
-``sample_humans(seed, n)`` returns ``n`` dicts of task options, reproducible
-from ``seed`` (NumPy's PCG64 through ``numpy.random.default_rng``), valid for
-both Panda–human tasks (``gymnasium.make(task, **human)`` or
-``env.reset(options=human)``); ``task="interaction_bench/PandaGearAssembly-v0"``
-adds the gear-task traits (aiming, visual correction) to the same people
-(every trait is always drawn, so the common ones do not depend on ``task``).
+``sample_humans(seed, n, task)`` returns ``n`` people as dicts of task options,
+reproducible from ``seed`` (NumPy's PCG64 through ``numpy.random.default_rng``),
+each valid for the task asked for (``gymnasium.make(task, **human)`` or
+``env.reset(options=human)``):
+
+* ``task=None``: the traits both Panda–human tasks accept (valid for either);
+* ``task="interaction_bench/PandaHumanGuidance-v0"``: the same;
+* ``task="interaction_bench/PandaGearAssembly-v0"``: the same people with the
+  gear-task traits added (aiming, visual correction), which the guidance task
+  does not accept.
+
+Every trait is always drawn, so a person is the same whichever task is asked
+for. To use one person in the other task, :func:`human_options` keeps exactly
+the traits that task accepts (and rejects keys that are no trait at all).
 Draws, independent and uniform:
 
 * ``human_stiffness_scale`` per axis in [0.5, 1.5]: the paper's uncertainty
@@ -40,22 +48,39 @@ RANGES: dict[str, tuple[float, float]] = {
 }
 #: traits that exist only in the gear task
 GEAR_TRAITS = ("aiming_error_std_m", "correction_time_constant_s")
-TASKS = ("interaction_bench/PandaHumanGuidance-v0", "interaction_bench/PandaGearAssembly-v0")
+GUIDANCE = "interaction_bench/PandaHumanGuidance-v0"
+GEAR = "interaction_bench/PandaGearAssembly-v0"
+TASKS = (GUIDANCE, GEAR)
+#: every trait a person may carry
+TRAITS = ("human_stiffness_scale", *RANGES)
+#: the traits each task accepts (None: both)
+TASK_TRAITS: dict[str | None, tuple[str, ...]] = {
+    None: tuple(t for t in TRAITS if t not in GEAR_TRAITS),
+    GUIDANCE: tuple(t for t in TRAITS if t not in GEAR_TRAITS),
+    GEAR: TRAITS,
+}
 #: per-axis relative stiffness range (the paper's U_Kh = +-50 %)
 STIFFNESS_SCALE_RANGE = (0.5, 1.5)
 
 
-def sample_humans(seed: int, n: int, task: str | None = None) -> list[dict[str, Any]]:
-    """``n`` simulated humans (task-option dicts), reproducible from ``seed``.
+def _task_key(task: str | None) -> str | None:
+    if task is None:
+        return None
+    full = task if task.startswith("interaction_bench/") else f"interaction_bench/{task}"
+    if full not in TASKS:
+        raise ValueError(f"task must be one of {TASKS} or None, got {task!r}")
+    return full
 
-    ``task``: None or the guidance task id (options valid for both tasks), or the
-    gear task id (plus the gear-task traits).
+
+def sample_humans(seed: int, n: int, task: str | None = None) -> list[dict[str, Any]]:
+    """``n`` simulated humans (task-option dicts), reproducible from ``seed``, valid for ``task``.
+
+    ``task``: None (the traits both tasks accept), the guidance task id (the same)
+    or the gear task id (plus the gear-task traits). The people do not depend on ``task``.
     """
     if isinstance(n, bool) or int(n) != n or n < 0:
         raise ValueError(f"n must be a non-negative integer, got {n!r}")
-    if task is not None and task.removeprefix("interaction_bench/") not in [t.split("/")[1] for t in TASKS]:
-        raise ValueError(f"sample_humans: task must be one of {TASKS} or None, got {task!r}")
-    gear = task is not None and task.endswith("PandaGearAssembly-v0")
+    accepted = TASK_TRAITS[_task_key(task)]
     rng = np.random.default_rng(seed)
     humans = []
     for _ in range(int(n)):
@@ -64,7 +89,21 @@ def sample_humans(seed: int, n: int, task: str | None = None) -> list[dict[str, 
         }
         for name, (low, high) in RANGES.items():
             value = float(rng.uniform(low, high))  # drawn for every task: the same people either way
-            if gear or name not in GEAR_TRAITS:
+            if name in accepted:
                 human[name] = value
         humans.append(human)
     return humans
+
+
+def human_options(human: dict[str, Any], task: str | None) -> dict[str, Any]:
+    """The traits of ``human`` (a dict from :func:`sample_humans`) that ``task`` accepts.
+
+    A gear-task person used in the guidance task loses its aiming and correction
+    traits; a key that is no trait of this population raises ``ValueError``
+    (a typo is never silently dropped).
+    """
+    unknown = sorted(set(human) - set(TRAITS))
+    if unknown:
+        raise ValueError(f"not traits of the Panda-human population: {unknown}; traits: {list(TRAITS)}")
+    accepted = TASK_TRAITS[_task_key(task)]
+    return {k: v for k, v in human.items() if k in accepted}

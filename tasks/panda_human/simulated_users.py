@@ -152,18 +152,21 @@ def blended_weights(reactivity: float, jitter: np.ndarray | None = None) -> dict
 
 
 def sample_users(seed: int, n: int, inconsistency_probability: float = 0.1, tie_tolerance: float = 0.01,
-                 human_options: list[dict[str, Any]] | None = None) -> list[SimulatedUser]:
+                 human_options: list[dict[str, Any]] | None = None, task: str | None = None) -> list[SimulatedUser]:
     """``n`` simulated users, reproducible from ``seed``.
 
     Reactivity is spread over [0, 1] (user k near k/(n-1), jittered), so a
     population has reactive and stable users; weights get a log-uniform jitter
     in [0.7, 1.4]; humans come from the task population (same seed) unless
-    ``human_options`` is given.
+    ``human_options`` is given, with the traits ``task`` accepts
+    (:func:`~interaction_bench.tasks.panda_human.population.sample_humans`: None = the
+    traits both tasks accept; the gear task adds aiming and visual correction). The
+    users (names, weights, answer streams, people) do not depend on ``task``.
     """
     if human_options is None:
         from interaction_bench.tasks.panda_human.population import sample_humans
 
-        human_options = sample_humans(seed, n)
+        human_options = sample_humans(seed, n, task=task)
     if len(human_options) < n:
         raise ValueError(f"need {n} humans, got {len(human_options)}")
     rng = np.random.default_rng([seed, 10])
