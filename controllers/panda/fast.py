@@ -83,7 +83,8 @@ S_FLYWHEEL_FIELD = 109  # V_f
 S_FLYWHEEL_SPEED = 110  # q_f_dot at the start of the step
 S_SATURATED = 111
 S_TORQUE = 112  # 7: the action
-S_SIZE = 119
+S_LAST_DEMAND_RATIO = 119  # max_j |mu_j| / limit_j before clipping (> 1: clipped)
+S_SIZE = 120
 
 # ---- float parameters ``p`` (slots) ----
 P_DT = 0
@@ -437,12 +438,15 @@ def _pvfc_finish(s, p, c, q, q_dot, mass_matrix, coriolis_field):
     if empty:
         c[C_EMPTY] += 1
     clipped = False
+    ratio = 0.0
     for j in range(n):
         value = 0.0 if empty else control[j]
         limit = p[P_TORQUE_LIMITS + j]
         if abs(value) > limit:
             clipped = True
+        ratio = max(ratio, abs(value) / limit)
         s[S_TORQUE + j] = value
+    s[S_LAST_DEMAND_RATIO] = ratio
     if clipped:
         c[C_CLIPPED] += 1
         for j in range(n):
@@ -583,6 +587,7 @@ class FastState:
         controller._clipped_steps = int(c[C_CLIPPED])
         controller._max_tracking_error_rad = float(s[S_MAX_ERROR])
         controller._last_torque = s[S_TORQUE : S_TORQUE + N].copy()
+        controller._torque_demand_ratio = float(s[S_LAST_DEMAND_RATIO])
 
     def last(self) -> dict[str, float]:
         s = self.s

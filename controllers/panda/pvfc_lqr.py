@@ -222,6 +222,7 @@ class PvfcLqrController(ControllerBase):
         self._max_tracking_error_rad = 0.0
         self._setpoint = np.zeros(3)
         self._last_torque = np.zeros(self.robot.n)
+        self._torque_demand_ratio = 0.0
         use_fast = o.fast_path and fast.AVAILABLE and self.robot.n == fast.N and self.robot.all_dofs
         if o.fast_path and not fast.AVAILABLE and not PvfcLqrController._warned_no_numba:
             LOGGER.warning("numba is not installed: pvfc_lqr runs its reference (numpy) path")
@@ -317,6 +318,7 @@ class PvfcLqrController(ControllerBase):
         torque = self._pvfc.torque(q, q_dot, robot.mass_matrix, robot.coriolis_times,
                                   reference.q, reference.q_dot, reference.q_ddot, dt)
         limits = self.torque_limits
+        self._torque_demand_ratio = float(np.max(np.abs(torque) / limits))
         if np.any(np.abs(torque) > limits):
             self._clipped_steps += 1
             torque = np.minimum(np.maximum(torque, -limits), limits)
@@ -339,6 +341,8 @@ class PvfcLqrController(ControllerBase):
                 "pvfc_energy_J": float(st[fast.S_LAST_ENERGY]),
                 "pvfc_injected_energy_J": float(st[fast.S_INJECTED]),
                 "pvfc_energy_saturated": float(st[fast.S_LAST_SATURATED]),
+                "pvfc_flywheel_energy_J": float(st[fast.S_FLYWHEEL_ENERGY]),
+                "torque_demand_over_limit": float(st[fast.S_LAST_DEMAND_RATIO]),
             }
         last = self._pvfc.last
         return {
@@ -348,6 +352,8 @@ class PvfcLqrController(ControllerBase):
             "pvfc_energy_J": last.get("energy_J", math.nan),
             "pvfc_injected_energy_J": last.get("injected_energy_J", math.nan),
             "pvfc_energy_saturated": last.get("energy_saturated", 0.0),
+            "pvfc_flywheel_energy_J": self._pvfc.flywheel_energy_J,
+            "torque_demand_over_limit": self._torque_demand_ratio,
         }
 
     def episode_metrics(self) -> Mapping[str, Any]:
