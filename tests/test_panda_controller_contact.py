@@ -63,12 +63,13 @@ def _insertion(**controller_options):
     height = result.trajectory.info["ground_truth.gear_height_above_seat_m"]
     seated_from = int(np.argmax(height < 1e-3))
     assert height[seated_from] < 1e-3, "the gear never reached the seat"
-    return result.metrics, float(np.max(height[seated_from:]))
+    measured_z = result.trajectory.observations["interaction_force_N"][seated_from + 50 :, 2]
+    return result.metrics, float(np.max(height[seated_from:])), float(np.sqrt(np.mean(measured_z**2)))
 
 
 def test_paper_loop_bounces_the_seated_gear():
     """The paper's controller (the whole measured force into the LQR): the finding, kept reproducible."""
-    metrics, bounce = _insertion()
+    metrics, bounce, _ = _insertion()
     controller = metrics["controller"]
     assert metrics["seated"]
     assert bounce > 0.005  # measured 14.6 mm: the gear leaves the seat after it first seats
@@ -79,8 +80,12 @@ def test_paper_loop_bounces_the_seated_gear():
 
 def test_force_limited_lqr_seats_the_gear_without_bouncing():
     """``lqr_force_limit_N=30``: the LQR integrates at most a human-sized force; contact impacts only
-    reach the impedance (which yields to them) and the gear stays on the seat."""
-    metrics, bounce = _insertion(lqr_force_limit_N=30.0)
+    reach the impedance (which yields to them) and the gear stays on the seat.
+
+    What the limit does not remove: in stiff contact the integral loop is still unstable, and the
+    limit bounds it to a force chatter at the control rate of about +-limit (the admittance
+    baseline: 0.2 N RMS). The last assertion bounds it (by 1.5 x the limit)."""
+    metrics, bounce, chatter_rms = _insertion(lqr_force_limit_N=30.0)
     controller = metrics["controller"]
     assert metrics["seated"] and metrics["failure"] is None
     assert bounce < 0.002  # measured 0.87 mm
@@ -89,3 +94,4 @@ def test_force_limited_lqr_seats_the_gear_without_bouncing():
     assert controller["pvfc_saturated_steps"] == 0
     assert controller["max_joint_tracking_error_rad"] < 0.03  # measured 0.011 rad
     assert controller["lqr_force_limited_steps"]["z"] > 0  # the limit did act (on the impacts)
+    assert chatter_rms < 1.5 * 30.0  # measured 33 N RMS of measured F_z on the seat (the paper: 110 N)
