@@ -456,7 +456,7 @@ def part_contact(out: Path, users) -> dict[str, Any]:
             "measured_force_z_rms_after_seating_N": float(np.sqrt(np.mean(measured[after, 2] ** 2))),
             "handle_acceleration_rms_after_seating_m_s2": float(np.sqrt(np.mean(np.sum(acceleration**2, axis=1)))),
         }
-        if "setpoint_m" not in tr.diagnostics:  # the admittance baseline
+        if "compliant_position_m" not in tr.diagnostics:  # the admittance baseline
             return {"seated": bool(result.metrics["seated"]), "jerk_rms_m_s3": result.metrics["ee_jerk_rms_m_s3"],
                     "max_height_after_seating_mm": float(height[first:].max() * 1e3) if seated.size else None,
                     "peak_measured_minus_human_force_N": float(np.max(np.linalg.norm(measured - human, axis=1))), **chatter}

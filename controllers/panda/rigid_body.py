@@ -1,7 +1,7 @@
 """The controller's own rigid-body model of the robot, built from the nominal MJCF.
 
 The controller never sees the task's MjModel: it builds one from
-``task_info["nominal_robot_mjcf"]`` (CORE_API Sec. 3) with gravity switched off
+``task_info["nominal_robot_mjcf"]`` with gravity switched off
 (the task's low-level layer compensates gravity and friction, papers/002 Eq. (1)),
 and computes from the *measured* q, q_dot, once per control step:
 

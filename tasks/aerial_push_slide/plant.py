@@ -10,7 +10,7 @@ The realism layer draws the deviations (seeded, per episode; see
   composite inertia about the new CoM has the drawn principal moments on its
   body-axis diagonal (off-diagonal terms as they come). MuJoCo 4 caches
   constant mass-matrix entries, so the env calls ``mj_setConst`` afterwards
-  (CORE_API §4; a test checks that the changed mass reaches the dynamics).
+  (a test checks that the changed mass reaches the dynamics).
 * **wall** — the true face is shifted along the published normal and yawed
   about world z through the shifted origin.
 * **rotors** — each rotor's actuator gain is its true thrust constant over

@@ -1,4 +1,4 @@
-"""A seeded population of simulated humans for evaluation (CORE_API §3).
+"""A seeded population of simulated humans for evaluation.
 
 ``sample_humans(seed, n, task)`` returns ``n`` people as dicts of task options,
 reproducible from ``seed`` (NumPy's PCG64 through ``numpy.random.default_rng``),
