@@ -36,8 +36,9 @@ class EpisodeError(RuntimeError):
 
 
 def check_out_dir(out_dir: Path, overwrite: bool) -> None:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ValueError(f"--out {out_dir} is a file, not a folder; choose another --out")
+    """Refuse an ``--out`` that holds an earlier run or a sweep, then create it (writable)."""
+    from interaction_bench.sweep import prepare_out_dir
+
     if out_dir.is_dir():
         present = [name for name in RUN_MARKERS if (out_dir / name).exists()]
         if present and not overwrite:
@@ -47,15 +48,7 @@ def check_out_dir(out_dir: Path, overwrite: bool) -> None:
             )
         if (out_dir / "results.jsonl").exists():
             raise ValueError(f"--out {out_dir} holds a sweep (results.jsonl); choose another --out")
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / ".write-test"
-        probe.write_text("")
-        probe.unlink()
-    except PermissionError:
-        raise ValueError(f"--out {out_dir} is not writable; choose another --out") from None
-    except OSError as error:
-        raise ValueError(f"cannot create --out {out_dir}: {error.strerror}; choose another --out") from None
+    prepare_out_dir(out_dir)  # a file, not writable, not creatable: one-line errors
 
 
 def check_render_settings(fps: int, speed: float, width: int, height: int) -> None:

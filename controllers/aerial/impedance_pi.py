@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from interaction_bench.controller import ControllerBase
-from interaction_bench.controllers.aerial.pd_pose import attitude_error, quaternion_to_rotation
+from interaction_bench.controllers.aerial.pd_pose import body_wrench, quaternion_to_rotation
 from interaction_bench.options import ControllerOptions, option, require
 
 PAPER = "papers/001"
@@ -232,22 +232,7 @@ class ImpedancePiController(ControllerBase):
         normal_command = self.normal_force_command(reference_normal, measured_normal)
         normal_velocity = float(np.asarray(observation["end_effector_velocity_m_s"]) @ n)
         force = selection_motion @ impedance + contact * (normal_command - self.normal_damping * normal_velocity) * n
-        up = -self.gravity / np.linalg.norm(self.gravity)
-        horizontal = force - (force @ up) * up
-        magnitude = np.linalg.norm(horizontal)
-        if magnitude > o.max_horizontal_force_N:
-            force = force - horizontal * (1.0 - o.max_horizontal_force_N / magnitude)
-        force = force - self.mass * self.gravity
-        body_force = rotation.T @ force
-        weight_body = rotation.T @ (self.mass * self.gravity)
-        e_r = attitude_error(rotation, reference_rotation)
-        torque = (
-            -self.attitude_gain * e_r
-            - self.rate_gain * omega
-            + np.cross(omega, self.inertia @ omega)
-            - np.cross(self.com_offset, weight_body)
-        )
-        action = np.clip(np.concatenate([body_force, torque]), self.action_low, self.action_high)
+        action, _ = body_wrench(self, force, rotation, reference_rotation, omega, o.max_horizontal_force_N)
         self._last = {
             "lambda": contact,
             "normal_force_command_N": normal_command,

@@ -81,6 +81,32 @@ def attitude_error(rotation: np.ndarray, reference_rotation: np.ndarray) -> np.n
     return 0.5 * np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
 
 
+def body_wrench(controller: Any, force: np.ndarray, rotation: np.ndarray, reference_rotation: np.ndarray,
+                omega: np.ndarray, max_horizontal_force_N: float) -> tuple[np.ndarray, np.ndarray]:
+    """The body wrench of the pose-controlled baselines (``pd_pose``, ``impedance_pi``).
+
+    ``force`` is the desired world force on the vehicle without gravity. Its horizontal part is
+    limited to ``max_horizontal_force_N``, gravity is compensated (``- m g``), the force goes to the
+    body frame, and the torque is the attitude PD on ``e_R`` (Lee et al. 2010, Eq. (10)) plus the
+    gyroscopic term ω × Jω and the CoM offset's weight torque. Reads the nominal ``mass``,
+    ``gravity``, ``inertia``, ``com_offset``, the gains ``attitude_gain`` / ``rate_gain`` and the
+    ``action_low`` / ``action_high`` bounds from ``controller``. Returns (action clipped to the
+    bounds, e_R).
+    """
+    c = controller
+    up = -c.gravity / np.linalg.norm(c.gravity)
+    horizontal = force - (force @ up) * up
+    magnitude = np.linalg.norm(horizontal)
+    if magnitude > max_horizontal_force_N:
+        force = force - horizontal * (1.0 - max_horizontal_force_N / magnitude)
+    force = force - c.mass * c.gravity
+    body_force = rotation.T @ force
+    weight_body = rotation.T @ (c.mass * c.gravity)
+    e_r = attitude_error(rotation, reference_rotation)
+    torque = -c.attitude_gain * e_r - c.rate_gain * omega + np.cross(omega, c.inertia @ omega) - np.cross(c.com_offset, weight_body)
+    return np.clip(np.concatenate([body_force, torque]), c.action_low, c.action_high), e_r
+
+
 class PdPoseController(ControllerBase):
     """PD pose control of the end effector with gravity (+ CoM torque) and force feedforward."""
 
@@ -128,22 +154,7 @@ class PdPoseController(ControllerBase):
         )
         if self.force_feedforward:
             force = force + observation["reference_force_N"]
-        up = -self.gravity / np.linalg.norm(self.gravity)
-        horizontal = force - (force @ up) * up
-        magnitude = np.linalg.norm(horizontal)
-        if magnitude > self.max_horizontal_force_N:
-            force = force - horizontal * (1.0 - self.max_horizontal_force_N / magnitude)
-        force = force - self.mass * self.gravity
-        body_force = rotation.T @ force
-        weight_body = rotation.T @ (self.mass * self.gravity)
-        e_r = attitude_error(rotation, reference_rotation)
-        torque = (
-            -self.attitude_gain * e_r
-            - self.rate_gain * omega
-            + np.cross(omega, self.inertia @ omega)
-            - np.cross(self.com_offset, weight_body)
-        )
-        action = np.clip(np.concatenate([body_force, torque]), self.action_low, self.action_high)
+        action, e_r = body_wrench(self, force, rotation, reference_rotation, omega, self.max_horizontal_force_N)
         self._last = {
             "position_error_norm_m": float(np.linalg.norm(position_error)),
             "attitude_error_norm": float(np.linalg.norm(e_r)),
