@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -280,6 +281,14 @@ def rollout(
             end_reason = "terminated"
         elif truncated and getattr(base, "_needs_reset", "") is None:
             end_reason = "time_limit_wrapper"  # the task did not end it: a wrapper did
+            spec = getattr(base, "spec", None)
+            warnings.warn(
+                f"Gymnasium's TimeLimit wrapper cut the episode after {len(actions)} steps "
+                f"(spec.max_episode_steps={getattr(spec, 'max_episode_steps', None)}) before the task's own "
+                "configuration ended it; for an option that lengthens the episode pass "
+                "gymnasium.make(id, max_episode_steps=-1) (or a larger N)",
+                stacklevel=2,
+            )
         else:
             end_reason = "truncated"
 

@@ -98,7 +98,8 @@ def episode(controller: str, options: dict, seed: int = 0, controller_options: d
     from interaction_bench.catalog import make_controller
     from interaction_bench.rollout import rollout
 
-    env = gymnasium.make(TASK, **options, **({"render_mode": "rgb_array"} if states else {}))
+    # max_episode_steps=-1: the scenario's own length (Fig. 4's two slides outlast the registered default)
+    env = gymnasium.make(TASK, **options, max_episode_steps=-1, **({"render_mode": "rgb_array"} if states else {}))
     result = rollout(env, make_controller(TASK, controller, **(controller_options or {})), seed=seed,
                      record_states=states)
     return env, result

@@ -138,7 +138,8 @@ def test_max_episode_steps_is_set_and_the_default_episode_ends_by_itself_within_
 
 def test_a_time_limit_wrapper_that_cuts_the_episode_is_named_in_the_metrics():
     env = gymnasium.make(TASK, max_episode_steps=20, **SHORT)
-    result = rollout(env, CountingController(), seed=0)
+    with pytest.warns(UserWarning, match="TimeLimit wrapper cut the episode after 20 steps"):
+        result = rollout(env, CountingController(), seed=0)
     assert result.metrics["end_reason"] == "time_limit_wrapper" and result.metrics["num_steps"] == 20
 
 
