@@ -262,6 +262,8 @@ def convergence_table(out: Path) -> list[dict]:
 
     cases: dict = {}
     for name in CONVERGENCE:
+        if not (out / name / "results.jsonl").exists():
+            continue
         for row in read_results(out / name / "results.jsonl"):
             if row.get("status") != "ok":
                 continue
@@ -282,6 +284,9 @@ def summarize(out: Path, figures: Path, timings: dict[str, float]) -> dict:
 
     summary: dict = {"sweep_wall_s": timings, "sweeps": {}, "runs": {}}
     for name in SWEEPS:
+        if not (out / name / "results.jsonl").exists():  # --skip-sweeps into a folder without them
+            print(f"no sweep {name} in {out}: left out of the summary")
+            continue
         rows = read_results(out / name / "results.jsonl")
         table: dict = {}
         for row in rows:
