@@ -44,11 +44,13 @@ def _synchronize(compiled, reference):
     compiled.samples_in_contact = reference.samples_in_contact
 
 
-def _stepwise(env, controller_options=None):
+def _stepwise(env, controller_options=None, method=fast.METHOD_RICCATI):
     options = dict(controller_options or {})
     reference = make_controller(TASK, "pcac", implementation="reference", **options)
     compiled = make_controller(TASK, "pcac", implementation="fast", **options)
     assert compiled.uses_fast_path and not reference.uses_fast_path
+    compiled.fast_method = method
+    compiled.fast_build_qp_data = True  # the kernel's (H, f) at every step, for the cost comparison below
     worst = {"torque": 0.0, "u_aug": 0.0, "theta": 0.0, "covariance": 0.0, "lambda": 0.0, "qp_cost": 0.0}
     counts = {"contact": 0, "fired": 0, "ill_conditioned": 0}
     original_reset, original_act = reference.reset, reference.act
@@ -100,6 +102,15 @@ def test_fast_path_equals_reference_at_every_step_of_a_whole_contact_phase(name)
     env = gymnasium.make(TASK, initial_height=0.01, departure_duration=0.02, contact_duration=1.0, **SURFACES[name])
     worst, counts, _ = _stepwise(env)
     assert counts["contact"] == 2000  # the whole (1 s) contact phase, touch-down to departure
+    _assert_equal(worst)
+
+
+def test_dense_method_of_the_kernel_equals_reference_too():
+    """The kernel's other unconstrained solver (Cholesky of H) against the reference, same tolerances."""
+    env = gymnasium.make(TASK, initial_height=0.01, departure_duration=0.02, contact_duration=0.5,
+                         **SURFACES["kv_stiff_2e5_5"])
+    worst, counts, _ = _stepwise(env, method=fast.METHOD_DENSE)
+    assert counts["contact"] == 1000
     _assert_equal(worst)
 
 

@@ -215,6 +215,11 @@ class PcacController(RobustController):
             }
             nu = horizon * INPUT_DIM
             self._fast_work = (np.zeros((nu, nu)), np.zeros(nu), np.zeros(nu))
+            self._fast_scratch = fast.scratch_buffers(horizon, STATE_DIM, INPUT_DIM, len(self.mpc_settings.tracked_outputs))
+            #: the kernel's unconstrained solver (fast.METHOD_RICCATI or fast.METHOD_DENSE) and whether it
+            #: forms (H, f) at every step (otherwise only when the box QP needs them); for tests and profiling
+            self.fast_method = fast.METHOD_RICCATI
+            self.fast_build_qp_data = False
         self._reset_episode_state()
 
     def _fast_path_applies(self) -> bool:
@@ -317,7 +322,8 @@ class PcacController(RobustController):
         hessian, gradient, solution = self._fast_work
         try:
             status = fast.contact_step(ident, zeta, regressor, self.samples_in_contact >= 1,
-                                       self.output_feedback_gain, applied, self._fast_settings, self._fast_work)
+                                       self.output_feedback_gain, applied, self._fast_settings, self._fast_work,
+                                       self._fast_scratch, self.fast_method, self.fast_build_qp_data)
         except np.linalg.LinAlgError:  # H not positive definite: the box QP solver decides
             status = 1
         if status == 0:

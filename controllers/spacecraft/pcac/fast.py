@@ -49,6 +49,12 @@ AVAILABLE = numba is not None
 HEAD, COUNT, STEP, CAPPED = 0, 1, 2, 3
 # float state slots
 LAMBDA, STATISTIC, TRACE = 0, 1, 2
+# how the kernel finds the unconstrained minimizer (both exact; tests/test_pcac_fast_path.py)
+METHOD_RICCATI, METHOD_DENSE = 0, 1
+#: the Riccati method runs where trace(H) / lambda_min(2 r D^T D) >= cond(H) stays below this (the
+#: well-conditioned steps); above it (at touch-down, cond(H) reaches 1e14-1e29) the dense method runs,
+#: operation for operation the landed kernel, so those steps keep the landed (and the reference's) answer
+RICCATI_CONDITION_LIMIT = 1e9
 
 
 def _njit(function):
@@ -213,7 +219,8 @@ def _identify(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, output, r
 def _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, output, regressor, identify,
                   numerator_window, denominator_window, refresh_interval, forgetting_gain, trace_limit,
                   rank_tolerance, output_gain, applied, tracked, sqrt_weights, move_weight, horizon,
-                  input_limit, hessian, gradient, solution):
+                  input_limit, hessian, gradient, solution, method, build_qp_data, markov, free, rows, new_rows,
+                  running, gain_state, gain_input, value_xx, value_xu, value_uu, scratch_pp, scratch_pu):
     """Identification (if ``identify``), BOCF (n = 1), QP data and the unconstrained QP solution.
 
     Returns 0 when ``solution`` is the exact QP solution (inside the bounds),
@@ -247,12 +254,40 @@ def _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, outpu
         for j in range(m):
             acc += b_hat[i, j] * applied[j]
         x1[i] = acc
+    _markov_parameters(a_hat, b_hat, x1, tracked, sqrt_weights, horizon, markov, free, rows, new_rows)
+    n_var = horizon * m
+    use_riccati = method == METHOD_RICCATI and (
+        _hessian_trace(markov, move_weight, horizon) <= RICCATI_CONDITION_LIMIT * _move_hessian_min_eigenvalue(
+            move_weight, horizon))
+    inside = False
+    if use_riccati:
+        inside = _riccati_solution(a_hat, b_hat, x1, applied, tracked, sqrt_weights, move_weight, horizon, solution,
+                                   gain_state, gain_input, value_xx, value_xu, value_uu, scratch_pp, scratch_pu)
+        if inside:
+            for i in range(n_var):
+                if not (abs(solution[i]) <= input_limit):
+                    inside = False
+                    break
+        if inside and not build_qp_data:
+            return 0
+    _qp_data(applied, move_weight, horizon, hessian, gradient, markov, free, running)
+    if use_riccati:
+        return 0 if inside else 1
+    return _dense_solution(hessian, gradient, solution, input_limit)
+
+
+def _markov_parameters(a_hat, b_hat, x1, tracked, sqrt_weights, horizon, markov, free, rows, new_rows):
+    """G_t = W^1/2 C_t A_hat^(t-1) B_hat (t = 1..l-1, in ``markov[t]``) and free_i = W^1/2 C_t A_hat^i x_{1|k}."""
+    p, m = b_hat.shape
     pt = tracked.shape[0]
     # rows R_i = W^1/2 C_t Ahat^i, i = 0..l-1; G_t = R_{t-1} Bhat (t = 1..l-1); free_i = R_i x1
-    markov = np.zeros((horizon, pt, m))
-    free = np.empty((horizon, pt))
-    rows = np.zeros((pt, p))
+    # (the work arrays come preallocated: markov (l, pt, m), free (l, pt), rows / new_rows (pt, p))
+    for k in range(m):
+        for a in range(pt):
+            markov[0, a, k] = 0.0
     for a in range(pt):
+        for j in range(p):
+            rows[a, j] = 0.0
         rows[a, tracked[a]] = sqrt_weights[a]
     for i in range(horizon):
         for a in range(pt):
@@ -267,34 +302,48 @@ def _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, outpu
                         acc += rows[a, j] * b_hat[j, k]
                     markov[i + 1, a, k] = acc
         if i + 1 < horizon:
-            new_rows = np.zeros((pt, p))
             for a in range(pt):
                 for j in range(p):
                     acc = 0.0
                     for k in range(p):
                         acc += rows[a, k] * a_hat[k, j]
                     new_rows[a, j] = acc
-            rows = new_rows
-    # H = 2 (T_w^T T_w + r D^T D); block (i, j), j >= i: sum_{t=1}^{l-1-j} G_{t+d}^T G_t, d = j - i
+            for a in range(pt):
+                for j in range(p):
+                    rows[a, j] = new_rows[a, j]
+
+
+def _qp_data(applied, move_weight, horizon, hessian, gradient, markov, free, running):
+    """(H, f) of the condensed QP (61) from the Markov parameters, bit-identical to the landed kernel.
+
+    Block (i, j), j >= i, of T_w^T T_w is sum_{t=1}^{l-1-j} G_{t+j-i}^T G_t:
+    running sums per block diagonal, O(l^2) 2 x 2 blocks instead of the
+    150 x 100 x 100 product (the reference's largest single cost).
+    """
+    pt, m = markov.shape[1], markov.shape[2]
+    # H = 2 (T_w^T T_w + r D^T D); block (i, j), j >= i: sum_{t=1}^{l-1-j} G_{t+d}^T G_t, d = j - i,
+    # accumulated in the same order as before (bit-identical H); only the last block row and
+    # column, which no running sum reaches (u_l does not enter T_w), need zeroing first
     n_var = horizon * m
     for i in range(n_var):
-        for j in range(n_var):
-            hessian[i, j] = 0.0
+        for v in range(m):
+            hessian[i, n_var - m + v] = 0.0
+            hessian[n_var - m + v, i] = 0.0
     for d in range(horizon):
-        running = np.zeros((m, m))
+        for u in range(m):
+            for v in range(m):
+                running[u, v] = 0.0
         # j = l - 1 - N for N = number of terms; walk N = 1 .. l-1-d, i.e. j from l-2 down to d
         for count in range(1, horizon - d):
             t = count
+            j = horizon - 1 - count
+            i = j - d
             for u in range(m):
                 for v in range(m):
                     acc = 0.0
                     for a in range(pt):
                         acc += markov[t + d, a, u] * markov[t, a, v]
                     running[u, v] += acc
-            j = horizon - 1 - count
-            i = j - d
-            for u in range(m):
-                for v in range(m):
                     value = 2.0 * running[u, v]
                     hessian[i * m + u, j * m + v] = value
                     hessian[j * m + v, i * m + u] = value
@@ -314,8 +363,23 @@ def _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, outpu
             gradient[j * m + v] = 2.0 * acc
     for v in range(m):
         gradient[v] -= 2.0 * move_weight * applied[v]
-    # Cholesky H = L L^T (raises LinAlgError if H is not positive definite) and -H^-1 f
-    lower = np.linalg.cholesky(hessian)
+
+
+def _dense_solution(hessian, gradient, solution, input_limit):
+    """The landed dense method, operation for operation: Cholesky of H (LAPACK) and two triangular solves.
+
+    0 if ``solution`` = -H^-1 f lies inside the bounds, 1 if not or if H is not
+    positive definite (numerically).
+    """
+    n_var = hessian.shape[0]
+    for i in range(n_var):
+        for j in range(n_var):
+            if not math.isfinite(hessian[i, j]):
+                return 1
+    try:
+        lower = np.linalg.cholesky(hessian)
+    except Exception:  # numba raises LinAlgError for a matrix that is not positive definite
+        return 1
     y = np.empty(n_var)
     for i in range(n_var):
         acc = -gradient[i]
@@ -333,11 +397,187 @@ def _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, outpu
     return 0
 
 
+def _hessian_trace(markov, move_weight, horizon):
+    """trace(H) = 2 sum_{t=1}^{l-1} (l - t) ||G_t||_F^2 + 2 r m (2 l - 1)."""
+    m = markov.shape[2]
+    total = 0.0
+    for t in range(1, horizon):
+        norm = 0.0
+        for a in range(markov.shape[1]):
+            for k in range(m):
+                norm += markov[t, a, k] * markov[t, a, k]
+        total += (horizon - t) * norm
+    return 2.0 * total + 2.0 * move_weight * m * (2 * horizon - 1)
+
+
+def _move_hessian_min_eigenvalue(move_weight, horizon):
+    """Smallest eigenvalue of 2 r D^T D, 8 r sin^2(pi / (2 (2 l + 1))): a lower bound on that of H."""
+    return 8.0 * move_weight * math.sin(math.pi / (2.0 * (2.0 * horizon + 1.0))) ** 2
+
+
+def _riccati_solution(a_hat, b_hat, x1, applied, tracked, sqrt_weights, move_weight, horizon, solution,
+                      gain_state, gain_input, value_xx, value_xu, value_uu, scratch_pp, scratch_pu):
+    """The unconstrained minimizer of (61) by a backward Riccati recursion (O(l), no l m x l m matrix).
+
+    The QP (61) without bounds is the finite-horizon LQ problem
+    min sum_{i=1}^{l} ||W^1/2 C_t x_i||^2 + r ||u_i - u_{i-1}||^2,
+    x_{i+1} = A_hat x_i + B_hat u_i, x_1 = x_{1|k}, u_0 = u_k (the same minimizer
+    as 1/2 U^T H U + f^T U: H and f are this cost condensed). With the value
+    function V_i(x, w) = [x; w]^T [[Pxx, Pxw], [Pxw^T, Pww]] [x; w] of
+    (x_i, u_{i-1}) and V_{l+1} = 0, per stage (backwards):
+    S = Pxx B + Pxw, M = r I + B^T S + Pxw^T B + Pww, N = S^T A,
+    u_i = -M^-1 N x_i + r M^-1 u_{i-1},
+    Pxx <- Q + A^T Pxx A - N^T M^-1 N, Pxw <- r N^T M^-1, Pww <- r I - r^2 M^-1,
+    with Q = C_t^T W C_t; then a forward pass gives U. False if some M is not
+    positive definite (the caller then solves the box QP on (H, f)).
+    """
+    p, m = b_hat.shape
+    pt = tracked.shape[0]
+    r = move_weight
+    for i in range(p):
+        for j in range(p):
+            value_xx[i, j] = 0.0
+        for j in range(m):
+            value_xu[i, j] = 0.0
+    for i in range(m):
+        for j in range(m):
+            value_uu[i, j] = 0.0
+    inverse = np.empty((m, m))
+    lower = np.empty((m, m))
+    for stage in range(horizon - 1, -1, -1):
+        # S = Pxx B + Pxw (p x m)
+        for i in range(p):
+            for k in range(m):
+                acc = value_xu[i, k]
+                for j in range(p):
+                    acc += value_xx[i, j] * b_hat[j, k]
+                scratch_pu[i, k] = acc
+        # M = r I + B^T S + Pxw^T B + Pww (symmetric m x m), its Cholesky and inverse
+        for u in range(m):
+            for v in range(m):
+                acc = value_uu[u, v]
+                for j in range(p):
+                    acc += b_hat[j, u] * scratch_pu[j, v] + value_xu[j, u] * b_hat[j, v]
+                lower[u, v] = acc
+            lower[u, u] += r
+        for u in range(m):
+            for v in range(u):
+                mean = 0.5 * (lower[u, v] + lower[v, u])
+                lower[u, v] = mean
+                lower[v, u] = mean
+        for u in range(m):  # in-place Cholesky M = L L^T (lower triangle)
+            for v in range(u + 1):
+                acc = lower[u, v]
+                for k in range(v):
+                    acc -= lower[u, k] * lower[v, k]
+                if u == v:
+                    if not (acc > 0.0 and acc < math.inf):
+                        return False
+                    lower[u, u] = math.sqrt(acc)
+                else:
+                    lower[u, v] = acc / lower[v, v]
+        for col in range(m):  # M^-1 column by column
+            for u in range(m):
+                acc = 1.0 if u == col else 0.0
+                for k in range(u):
+                    acc -= lower[u, k] * inverse[k, col]
+                inverse[u, col] = acc / lower[u, u]
+            for u in range(m - 1, -1, -1):
+                acc = inverse[u, col]
+                for k in range(u + 1, m):
+                    acc -= lower[k, u] * inverse[k, col]
+                inverse[u, col] = acc / lower[u, u]
+        # N = S^T A (m x p) into gain_state[stage] for now, then K = M^-1 N
+        for u in range(m):
+            for j in range(p):
+                acc = 0.0
+                for i in range(p):
+                    acc += scratch_pu[i, u] * a_hat[i, j]
+                gain_state[stage, u, j] = acc
+        # Pxx <- Q + A^T Pxx A - N^T M^-1 N; first T = Pxx A into scratch_pp
+        for i in range(p):
+            for j in range(p):
+                acc = 0.0
+                for k in range(p):
+                    acc += value_xx[i, k] * a_hat[k, j]
+                scratch_pp[i, j] = acc
+        for i in range(p):
+            for j in range(p):
+                acc = 0.0
+                for k in range(p):
+                    acc += a_hat[k, i] * scratch_pp[k, j]
+                value_xx[i, j] = acc
+        for a in range(pt):
+            value_xx[tracked[a], tracked[a]] += sqrt_weights[a] * sqrt_weights[a]
+        # K = M^-1 N into scratch_pu^T layout: reuse gain_state after computing the N^T M^-1 N term
+        for u in range(m):
+            for j in range(p):
+                acc = 0.0
+                for v in range(m):
+                    acc += inverse[u, v] * gain_state[stage, v, j]
+                scratch_pu[j, u] = acc  # K^T (p x m)
+        for i in range(p):
+            for j in range(p):
+                acc = 0.0
+                for u in range(m):
+                    acc += gain_state[stage, u, i] * scratch_pu[j, u]
+                value_xx[i, j] -= acc
+        for i in range(p):
+            for j in range(i):
+                mean = 0.5 * (value_xx[i, j] + value_xx[j, i])
+                value_xx[i, j] = mean
+                value_xx[j, i] = mean
+        # Pxw <- r N^T M^-1 = r K^T, Pww <- r I - r^2 M^-1; store K and r M^-1
+        for i in range(p):
+            for u in range(m):
+                value_xu[i, u] = r * scratch_pu[i, u]
+        for u in range(m):
+            for j in range(p):
+                gain_state[stage, u, j] = scratch_pu[j, u]
+            for v in range(m):
+                gain_input[stage, u, v] = r * inverse[u, v]
+                value_uu[u, v] = -r * r * inverse[u, v]
+            value_uu[u, u] += r
+    # forward: u_i = -K_i x_i + r M_i^-1 u_{i-1}, x_{i+1} = A x_i + B u_i
+    state = np.empty(p)
+    previous = np.empty(m)
+    for i in range(p):
+        state[i] = x1[i]
+    for u in range(m):
+        previous[u] = applied[u]
+    for stage in range(horizon):
+        for u in range(m):
+            acc = 0.0
+            for j in range(p):
+                acc -= gain_state[stage, u, j] * state[j]
+            for v in range(m):
+                acc += gain_input[stage, u, v] * previous[v]
+            solution[stage * m + u] = acc
+        for u in range(m):
+            previous[u] = solution[stage * m + u]
+        for i in range(p):
+            acc = 0.0
+            for j in range(p):
+                acc += a_hat[i, j] * state[j]
+            for u in range(m):
+                acc += b_hat[i, u] * previous[u]
+            scratch_pp[0, i] = acc
+        for i in range(p):
+            state[i] = scratch_pp[0, i]
+    return True
+
+
 _identify_jit = _njit(_identify)
 _contact_step_jit = None
 if numba is not None:
-    # the inner call must see the compiled _identify
+    # the inner calls must see the compiled functions
     _identify = _identify_jit
+    _markov_parameters = _njit(_markov_parameters)
+    _qp_data = _njit(_qp_data)
+    _hessian_trace = _njit(_hessian_trace)
+    _move_hessian_min_eigenvalue = _njit(_move_hessian_min_eigenvalue)
+    _dense_solution = _njit(_dense_solution)
+    _riccati_solution = _njit(_riccati_solution)
     _contact_step_jit = numba.njit(cache=True, nogil=True)(_contact_step)
 
 
@@ -406,15 +646,33 @@ class FastIdentifierState:
         return self.theta.reshape(-1, order="F")
 
 
-def contact_step(state: FastIdentifierState, output, regressor, identify, output_gain, applied, settings, work):
-    """Run the kernel; returns the status (0 solved inside the bounds, 1 needs the box QP)."""
+def scratch_buffers(horizon: int, output_dim: int, input_dim: int, tracked_count: int) -> tuple:
+    """The kernel's preallocated work arrays, in the order of its trailing arguments.
+
+    Markov parameters, free response, two row blocks, a 2 x 2 running sum (for (H, f));
+    Riccati: gains K_i and r M_i^-1, the value blocks Pxx, Pxw, Pww and two scratch blocks.
+    """
+    p, m = output_dim, input_dim
+    return (np.zeros((horizon, tracked_count, m)),
+            np.zeros((horizon, tracked_count)), np.zeros((tracked_count, p)), np.zeros((tracked_count, p)),
+            np.zeros((m, m)), np.zeros((horizon, m, p)), np.zeros((horizon, m, m)), np.zeros((p, p)),
+            np.zeros((p, m)), np.zeros((m, m)), np.zeros((p, p)), np.zeros((p, m)))
+
+
+def contact_step(state: FastIdentifierState, output, regressor, identify, output_gain, applied, settings, work,
+                 scratch, method: int = METHOD_RICCATI, build_qp_data: bool = False):
+    """Run the kernel; returns the status (0 solved inside the bounds, 1 needs the box QP).
+
+    ``work`` = (H, f, U); H and f are filled when the status is 1 or ``build_qp_data``
+    (the Riccati method does not need them otherwise).
+    """
     hessian, gradient, solution = work
     return _contact_step_jit(
         state.theta, state.pbar, state.buffer, state.sums, state.ints, state.floats, state.rank_c, state.rank_f,
         output, regressor, identify, state.numerator_window, state.denominator_window, state.refresh_interval,
         state.forgetting_gain, state.trace_limit, state.rank_tolerance, output_gain, applied,
         settings["tracked"], settings["sqrt_weights"], settings["move_weight"], settings["horizon"],
-        settings["input_limit"], hessian, gradient, solution,
+        settings["input_limit"], hessian, gradient, solution, method, build_qp_data, *scratch,
     )
 
 
@@ -431,6 +689,7 @@ def compile_time_s() -> float:
     ints = np.zeros(4, dtype=np.int64)
     floats = np.zeros(3)
     work = (np.zeros((horizon * m, horizon * m)), np.zeros(horizon * m), np.zeros(horizon * m))
+    work = work + (METHOD_RICCATI, False) + scratch_buffers(horizon, p, m, 3)
     _contact_step_jit(theta, np.eye(p + m), np.zeros((12, p)), sums, ints, floats, np.ones(p + 1), np.ones(p + 1),
                       np.ones(p), np.ones(p + m), True, 3, 11, 100, 0.1, 1e5, 1e-9, np.zeros((m, p)),
                       np.zeros(m), np.array([2, 3, 4]), np.ones(3), 1.0, horizon, 100.0, *work)
