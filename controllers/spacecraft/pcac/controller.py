@@ -220,6 +220,8 @@ class PcacController(RobustController):
             #: forms (H, f) at every step (otherwise only when the box QP needs them); for tests and profiling
             self.fast_method = fast.METHOD_RICCATI
             self.fast_build_qp_data = False
+            self._fast_io = np.zeros(2 * INPUT_DIM)  # u_robust, tau_f written by the kernel
+            self._fast_regressor = np.zeros(STATE_DIM + INPUT_DIM)
         self._reset_episode_state()
 
     def _fast_path_applies(self) -> bool:
@@ -278,10 +280,10 @@ class PcacController(RobustController):
     def contact_feedforward(self, measurement: Measurement) -> np.ndarray:
         p, m, n = STATE_DIM, INPUT_DIM, self.order
         zeta = measurement.zeta(self.desired_force_N)
+        if self.uses_fast_path:
+            return self._fast_contact_feedforward(zeta)
         robust = self.output_feedback_gain @ zeta  # u_robust = K chi
         ident = self.identifier
-        if self.uses_fast_path:
-            return self._fast_contact_feedforward(zeta, robust)
         if self.samples_in_contact >= n:  # Algorithm 1 with phi_k from the last n steps
             ident.update(zeta, rls.regressor_vector(self.past_outputs, self.past_inputs))
         output_coefficients, input_coefficients = rls.split_coefficients(ident.coefficients, n, p, m)
@@ -312,20 +314,33 @@ class PcacController(RobustController):
         self._last = {"result": result, "robust": robust, "applied": applied}
         return feedforward
 
-    def _fast_contact_feedforward(self, zeta: np.ndarray, robust: np.ndarray) -> np.ndarray:
-        """The same step as the reference branch of :meth:`contact_feedforward`, compiled (:mod:`fast`)."""
+    def _fast_contact_feedforward(self, zeta: np.ndarray) -> np.ndarray:
+        """The same step as the reference branch of :meth:`contact_feedforward`, compiled (:mod:`fast`).
+
+        One kernel call does the regressor, identification, BOCF, the QP and
+        u_robust, tau_f and the history update; Python only runs the box-QP
+        fallback (DAQP) when the kernel's unconstrained minimizer leaves the bounds.
+        """
         m = INPUT_DIM
         ident = self.identifier
-        regressor = rls.regressor_vector(self.past_outputs, self.past_inputs)
         applied = self.augmentation
-        start = time.perf_counter()
         hessian, gradient, solution = self._fast_work
+        settings = self._fast_settings
+        io = self._fast_io
+        start = time.perf_counter()
         try:
-            status = fast.contact_step(ident, zeta, regressor, self.samples_in_contact >= 1,
-                                       self.output_feedback_gain, applied, self._fast_settings, self._fast_work,
-                                       self._fast_scratch, self.fast_method, self.fast_build_qp_data)
-        except np.linalg.LinAlgError:  # H not positive definite: the box QP solver decides
+            status = fast._pcac_step_jit(
+                zeta, self.samples_in_contact >= 1, applied, self.past_outputs, self.past_inputs, *ident.kernel_state,
+                io, self._fast_regressor, self.output_feedback_gain, settings["tracked"], settings["sqrt_weights"],
+                settings["move_weight"], settings["horizon"], settings["input_limit"], hessian, gradient, solution,
+                self.fast_method, self.fast_build_qp_data, *self._fast_scratch)
+            robust, feedforward = io[:m].copy(), io[m:].copy()
+        except np.linalg.LinAlgError:  # a LAPACK failure inside the kernel: the box QP solver decides
             status = 1
+            robust = self.output_feedback_gain @ zeta
+            feedforward = robust + applied
+            self.past_outputs[0] = zeta
+            self.past_inputs[0] = feedforward
         if status == 0:
             result = mpc.QpResult(solution.copy(), mpc.QP_SOLVED, 0, 0.0, 0)
         else:
@@ -343,11 +358,11 @@ class PcacController(RobustController):
         self.qp_solves += 1
         self.qp_failures += int(result.status != mpc.QP_SOLVED)
         self.qp_solve_times.append(result.solve_time_s)
-        self.forgetting_min = min(self.forgetting_min, ident.forgetting_factor)
-        self.covariance_trace_max = max(self.covariance_trace_max, ident.covariance_trace)
-        feedforward = robust + applied
-        self.past_outputs[0] = zeta
-        self.past_inputs[0] = feedforward
+        floats = ident.floats
+        if floats[fast.LAMBDA] < self.forgetting_min:
+            self.forgetting_min = float(floats[fast.LAMBDA])
+        if floats[fast.TRACE] > self.covariance_trace_max:
+            self.covariance_trace_max = float(floats[fast.TRACE])
         self.samples_in_contact += 1
         self._last = {"result": result, "robust": robust, "applied": applied}
         return feedforward

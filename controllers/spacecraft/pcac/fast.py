@@ -567,8 +567,46 @@ def _riccati_solution(a_hat, b_hat, x1, applied, tracked, sqrt_weights, move_wei
     return True
 
 
+def _pcac_step(output, identify, applied, past_outputs, past_inputs, theta, pbar, buffer, sums, ints, floats,
+               rank_c, rank_f, numerator_window, denominator_window, refresh_interval, forgetting_gain, trace_limit,
+               rank_tolerance, io, regressor, output_gain, tracked, sqrt_weights, move_weight, horizon, input_limit,
+               hessian, gradient, solution, method, build_qp_data, markov, free, rows, new_rows, running, gain_state,
+               gain_input, value_xx, value_xu, value_uu, scratch_pp, scratch_pu):
+    """One whole PCAC contact step for n = 1 (the controller's glue moved in): Algorithm 2, steps 2-6.
+
+    regressor a_k = [-y_{k-1}; tau_{k-1}] (Eq. 46) from the history, then
+    :func:`_contact_step` (identification, BOCF, QP), then u_robust = Kbar zeta
+    into ``io[:m]``, tau_f = u_robust + u_aug,k into ``io[m:]`` and the history
+    shifted (y_{k-1} <- zeta_k, tau_{k-1} <- tau_f). Returns the QP status.
+    """
+    p = output.shape[0]
+    m = applied.shape[0]
+    for i in range(p):
+        regressor[i] = -past_outputs[0, i]
+    for i in range(m):
+        regressor[p + i] = past_inputs[0, i]
+    status = _contact_step(theta, pbar, buffer, sums, ints, floats, rank_c, rank_f, output, regressor, identify,
+                           numerator_window, denominator_window, refresh_interval, forgetting_gain, trace_limit,
+                           rank_tolerance, output_gain, applied, tracked, sqrt_weights, move_weight, horizon,
+                           input_limit, hessian, gradient, solution, method, build_qp_data, markov, free, rows,
+                           new_rows, running, gain_state, gain_input, value_xx, value_xu, value_uu, scratch_pp,
+                           scratch_pu)
+    for u in range(m):
+        acc = 0.0
+        for j in range(p):
+            acc += output_gain[u, j] * output[j]
+        io[u] = acc
+        io[m + u] = acc + applied[u]
+    for i in range(p):
+        past_outputs[0, i] = output[i]
+    for u in range(m):
+        past_inputs[0, u] = io[m + u]
+    return status
+
+
 _identify_jit = _njit(_identify)
 _contact_step_jit = None
+_pcac_step_jit = None
 if numba is not None:
     # the inner calls must see the compiled functions
     _identify = _identify_jit
@@ -579,6 +617,8 @@ if numba is not None:
     _dense_solution = _njit(_dense_solution)
     _riccati_solution = _njit(_riccati_solution)
     _contact_step_jit = numba.njit(cache=True, nogil=True)(_contact_step)
+    _contact_step = _contact_step_jit
+    _pcac_step_jit = numba.njit(cache=True, nogil=True)(_pcac_step)
 
 
 class FastIdentifierState:
@@ -615,6 +655,10 @@ class FastIdentifierState:
         limit = identifier.covariance_trace_limit
         self.trace_limit = -1.0 if limit is None else float(limit)
         self.rank_tolerance = forgetting.RANK_TOLERANCE
+        #: the state arguments of the kernel, in its order (arrays updated in place)
+        self.kernel_state = (self.theta, self.pbar, self.buffer, self.sums, self.ints, self.floats, self.rank_c,
+                             self.rank_f, self.numerator_window, self.denominator_window, self.refresh_interval,
+                             self.forgetting_gain, self.trace_limit, self.rank_tolerance)
 
     # the attributes the controller's diagnostics read (same names as Identifier)
     @property
@@ -693,4 +737,8 @@ def compile_time_s() -> float:
     _contact_step_jit(theta, np.eye(p + m), np.zeros((12, p)), sums, ints, floats, np.ones(p + 1), np.ones(p + 1),
                       np.ones(p), np.ones(p + m), True, 3, 11, 100, 0.1, 1e5, 1e-9, np.zeros((m, p)),
                       np.zeros(m), np.array([2, 3, 4]), np.ones(3), 1.0, horizon, 100.0, *work)
+    state = (theta, np.eye(p + m), np.zeros((12, p)), sums, ints, floats, np.ones(p + 1), np.ones(p + 1), 3, 11, 100,
+             0.1, 1e5, 1e-9)
+    _pcac_step_jit(np.ones(p), True, np.zeros(m), np.zeros((1, p)), np.zeros((1, m)), *state, np.zeros(2 * m),
+                   np.zeros(p + m), np.zeros((m, p)), np.array([2, 3, 4]), np.ones(3), 1.0, horizon, 100.0, *work)
     return time.perf_counter() - start
