@@ -15,15 +15,28 @@ stiff and Hunt-Crossley surfaces):
   by the reference :func:`forgetting.f_test_constants`), the same trace cap,
   and the structured RLS update of :func:`rls.structured_rls_update`;
 * BOCF for n = 1: x_hat = y_k, A_hat = -F_1 + G_1 Kbar (Eqs. 54-57);
-* the condensed QP (61) without forming the Toeplitz matrix: with
+* the unconstrained minimizer of the QP (61) by a backward Riccati recursion
+  over the horizon (:func:`_riccati_solution`: the QP without bounds is the
+  finite-horizon LQ problem it was condensed from; O(l) 7 x 7 / 2 x 2 algebra,
+  no l m x l m matrix), in the steps where cond(H) <= 1e9 is guaranteed
+  (trace(H) / lambda_min(2 r D^T D), an upper bound on cond(H), computed from
+  the Markov parameters). There it equals the Cholesky solution of H to
+  ~1e-11 (the equality tests' tolerance is 1e-6);
+* (H, f) of the reference, without forming the Toeplitz matrix: with
   G_t = W^1/2 C_t A_hat^(t-1) B_hat (the weighted Markov parameters), the
   Hessian block (i, j), j >= i, of T_w^T T_w is sum_{t=1}^{l-1-j} G_{t+j-i}^T G_t,
-  accumulated as running sums per block diagonal: O(l^2) 2x2 blocks instead of
-  the 150 x 100 x 100 product (the reference's largest single cost);
-* Cholesky of H (LAPACK through numba) and two triangular solves; when the
-  unconstrained minimizer violates |u| <= u_max, or H is not positive
-  definite, the kernel says so and the caller runs the reference's exact
-  DAQP fallback on the same (H, f).
+  accumulated as running sums per block diagonal (O(l^2) 2 x 2 blocks instead
+  of the 150 x 100 x 100 product). They are formed only where needed: when the
+  minimizer violates |u| <= u_max (the caller then runs the reference's exact
+  DAQP fallback on the same (H, f)), and in the steps where the bound above
+  exceeds 1e9 (at touch-down cond(H) reaches 1e14-1e29), which run the dense
+  method: Cholesky of H (LAPACK through numba) and two triangular solves,
+  operation for operation the first version of this kernel, so those
+  ill-posed steps keep its answer (u is defined there only to cond(H) * eps;
+  the closed-loop comparison with the reference in the tests pins it).
+  ``method=METHOD_DENSE`` runs the dense method everywhere;
+* :func:`_pcac_step` wraps it with the controller's per-step glue (regressor,
+  u_robust = Kbar zeta, tau_f, history), so a contact step is one compiled call.
 
 numba is optional: :data:`AVAILABLE` is False without it and the controller
 uses the reference path (one log line). Compilation is cached on disk
