@@ -585,7 +585,7 @@ def _pcac_step(output, identify, applied, past_outputs, past_inputs, theta, pbar
                rank_tolerance, io, regressor, output_gain, tracked, sqrt_weights, move_weight, horizon, input_limit,
                hessian, gradient, solution, method, build_qp_data, markov, free, rows, new_rows, running, gain_state,
                gain_input, value_xx, value_xu, value_uu, scratch_pp, scratch_pu):
-    """One whole PCAC contact step for n = 1 (the controller's glue moved in): Algorithm 2, steps 2-6.
+    """One whole PCAC contact step for n = 1 (the controller's glue moved in): Algorithm 2, steps 2-5 and tau_f.
 
     regressor a_k = [-y_{k-1}; tau_{k-1}] (Eq. 46) from the history, then
     :func:`_contact_step` (identification, BOCF, QP), then u_robust = Kbar zeta
