@@ -27,9 +27,11 @@ class TaskSpec:
     entry_point: str  # "module:Class"
     summary: str
     paper: str
-    #: ``spec.max_episode_steps``: the default configuration's episode length in control
-    #: steps (Gymnasium's TimeLimit). Options that lengthen an episode need
-    #: ``gymnasium.make(id, max_episode_steps=N)`` (or ``-1``: the task's own limits only).
+    #: ``spec.max_episode_steps`` (Gymnasium's TimeLimit), in control steps: at least the length
+    #: of every built-in scenario and preset, which end by themselves first (truncated by the
+    #: task). Options that lengthen an episode beyond it need
+    #: ``gymnasium.make(id, max_episode_steps=N)`` (or ``-1``: the task's own limits only);
+    #: ``rollout`` warns when the wrapper, not the task, ended an episode.
     max_episode_steps: int | None = None
 
     @property
@@ -61,7 +63,7 @@ TASKS: tuple[TaskSpec, ...] = (
         summary="Fully actuated tilt-rotor hexacopter with a force-torque sensor at its "
         "end effector pushing on a wall and sliding along it (100 Hz control).",
         paper="papers/001 (Peric, Brunner, Bodie, Tognon, Siegwart)",
-        max_episode_steps=1_500,  # the default reference's 15 s at 100 Hz
+        max_episode_steps=2_000,  # 20 s at 100 Hz: every built-in scenario and preset (longest: fig4_5N under lab, 19.3 s)
     ),
     TaskSpec(
         name="PandaHumanGuidance-v0",

@@ -281,10 +281,10 @@ def rollout(
             end_reason = "terminated"
         elif truncated and getattr(base, "_needs_reset", "") is None:
             end_reason = "time_limit_wrapper"  # the task did not end it: a wrapper did
-            spec = getattr(base, "spec", None)
+            spec = getattr(env, "spec", None)  # the wrapped env's spec names the wrapper's limit
             warnings.warn(
                 f"Gymnasium's TimeLimit wrapper cut the episode after {len(actions)} steps "
-                f"(spec.max_episode_steps={getattr(spec, 'max_episode_steps', None)}) before the task's own "
+                f"(max_episode_steps={getattr(spec, 'max_episode_steps', None)}) before the task's own "
                 "configuration ended it; for an option that lengthens the episode pass "
                 "gymnasium.make(id, max_episode_steps=-1) (or a larger N)",
                 stacklevel=2,

@@ -111,7 +111,7 @@ def test_stuck_ball_does_not_creep_below_the_static_limit():
 def test_metrics_agree_between_2_ms_and_1_ms_physics_steps(controller, options):
     results = []
     for timestep in (0.002, 0.001):
-        env = gymnasium.make(TASK, physics_timestep_s=timestep)
+        env = gymnasium.make(TASK, physics_timestep_s=timestep, max_episode_steps=-1)  # fig4 outlasts the default limit
         assert env.unwrapped.n_substeps == round(0.01 / timestep)
         metrics = rollout(env, make_controller(TASK, controller), seed=1, options=options, record_states=False).metrics
         results.append(metrics)

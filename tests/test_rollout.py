@@ -136,6 +136,18 @@ def test_max_episode_steps_is_set_and_the_default_episode_ends_by_itself_within_
     assert result.metrics["num_steps"] <= limit
 
 
+@pytest.mark.parametrize("scenario", ["fig3_3N", "fig4_5N"])
+@pytest.mark.parametrize("realism", ["ideal", "lab"])
+def test_every_built_in_aerial_scenario_and_preset_ends_before_the_registered_limit(scenario, realism):
+    """The TimeLimit must not cut a built-in configuration (it cut Fig. 4 and every lab episode at 15 s)."""
+    task_id = "interaction_bench/AerialPushSlide-v0"
+    env = gymnasium.make(task_id, scenario=scenario, realism=realism)
+    env.reset(seed=0)
+    own_steps = round(env.unwrapped._duration / env.unwrapped.control_period_s)  # the task's own end
+    assert own_steps <= env.spec.max_episode_steps
+    env.close()
+
+
 def test_a_time_limit_wrapper_that_cuts_the_episode_is_named_in_the_metrics():
     env = gymnasium.make(TASK, max_episode_steps=20, **SHORT)
     with pytest.warns(UserWarning, match="TimeLimit wrapper cut the episode after 20 steps"):
