@@ -21,9 +21,17 @@ module is the one place that decides whether the compiled twins are used:
 * :func:`note_fallback` logs, once per area and process, that the reference
   path runs and what it costs.
 
-Compilation happens on first use and is cached by numba on disk (next to
-the module or in numba's user cache), so later processes load it; the
-benchmarks time that first call separately.
+Compilation happens on first use and is cached on disk, so later processes
+load it; the benchmarks time that first call separately. Every disk cache of
+the project (numba's, the NMPC's compiled CasADi libraries, the robust LMI
+designs) lives under :func:`cache_root`: ``$INTERACTION_BENCH_CACHE_DIR``, else
+``$XDG_CACHE_HOME/interaction_bench`` or ``~/.cache/interaction_bench`` —
+never inside the installed package (a non-editable install then leaves no
+files behind on uninstall, and a read-only site-packages works). For numba
+this sets ``NUMBA_CACHE_DIR`` to ``cache_root()/numba`` when it is importing
+numba first, the folder is writable and you have not set it yourself; it is a
+process-wide numba setting, so numba functions of your own in the same
+process cache there too.
 """
 
 from __future__ import annotations
@@ -32,6 +40,8 @@ import ctypes
 import glob
 import logging
 import os
+import sys
+from pathlib import Path
 
 LOGGER = logging.getLogger("interaction_bench.compiled")
 
@@ -39,9 +49,44 @@ LOGGER = logging.getLogger("interaction_bench.compiled")
 DISABLE_ENV = "INTERACTION_BENCH_NO_NUMBA"
 
 
+#: names that switch the project's disk caches off (``INTERACTION_BENCH_CACHE_DIR=off``)
+CACHE_OFF = ("0", "off", "none", "false")
+
+
+def cache_root() -> Path | None:
+    """The project's cache folder (see the module docstring); None if switched off."""
+    configured = os.environ.get("INTERACTION_BENCH_CACHE_DIR")
+    if configured is not None and configured.strip().lower() in CACHE_OFF + ("",):
+        return None
+    if configured:
+        return Path(configured).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "interaction_bench"
+
+
+def _writable_folder(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+        return True
+    except OSError:
+        return False
+
+
+def _point_numba_cache_to_the_project_cache() -> None:
+    if "NUMBA_CACHE_DIR" in os.environ or "numba" in sys.modules:
+        return  # the user chose, or numba already read its configuration
+    root = cache_root()
+    if root is not None and _writable_folder(root / "numba"):
+        os.environ["NUMBA_CACHE_DIR"] = str(root / "numba")
+
+
 def _load_numba():
     if os.environ.get(DISABLE_ENV, "").strip() not in ("", "0"):
         return None
+    _point_numba_cache_to_the_project_cache()
     try:
         import numba as module
     except ImportError:  # pragma: no cover - numba is a dependency; kept for minimal installs

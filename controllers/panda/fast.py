@@ -35,10 +35,7 @@ import math
 
 import numpy as np
 
-try:  # optional dependency
-    import numba
-except ImportError:  # pragma: no cover - exercised only where numba is missing
-    numba = None
+from interaction_bench.compiled import numba  # None without numba or with INTERACTION_BENCH_NO_NUMBA=1
 
 AVAILABLE = numba is not None
 

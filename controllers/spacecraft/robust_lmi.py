@@ -218,11 +218,10 @@ DESIGN_CACHE_VERSION = 1
 
 def cache_directory() -> Path | None:
     """Where designs are cached on disk (None: disabled)."""
-    configured = os.environ.get("INTERACTION_BENCH_CACHE_DIR")
-    if configured is not None and configured.strip().lower() in ("", "0", "off", "none"):
-        return None
-    base = Path(configured) if configured else Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return (base if configured else base / "interaction_bench") / "robust_lmi"
+    from interaction_bench.compiled import cache_root
+
+    root = cache_root()
+    return None if root is None else root / "robust_lmi"
 
 
 def _cache_file(key_inputs: dict) -> Path | None:

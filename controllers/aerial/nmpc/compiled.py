@@ -50,12 +50,17 @@ class CompileReport:
 
 
 def cache_directory() -> Path:
-    """Folder of compiled libraries (created on demand)."""
-    root = os.environ.get("INTERACTION_BENCH_CACHE_DIR")
-    if root:
-        return Path(root).expanduser() / "casadi"
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "interaction_bench" / "casadi"
+    """Folder of compiled libraries (created on demand): ``cache_root()/casadi``.
+
+    With the project cache switched off (``INTERACTION_BENCH_CACHE_DIR=off``) the libraries go
+    to a folder of this process's temporary directory (compiled again by the next process).
+    """
+    from interaction_bench.compiled import cache_root
+
+    root = cache_root()
+    if root is None:
+        return Path(tempfile.gettempdir()) / f"interaction_bench_casadi_{os.getpid()}"
+    return root / "casadi"
 
 
 def find_compiler() -> str | None:
