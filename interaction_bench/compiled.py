@@ -112,6 +112,19 @@ def jit(function=None, **options):
     return decorate(function) if function is not None else decorate
 
 
+def inlinable(function):
+    """A helper callable from compiled kernels and from their Python references alike.
+
+    With numba: ``numba.extending.register_jitable`` (compiled into each kernel that
+    calls it; plain Python when called from Python); without numba the function itself.
+    """
+    if numba is None:
+        return function
+    from numba.extending import register_jitable
+
+    return register_jitable(function)
+
+
 def mj_step_address() -> int | None:
     """Address of the C function ``mj_step`` in the libmujoco the Python bindings loaded (None if not found)."""
     import mujoco

@@ -100,6 +100,23 @@ def report_backend() -> None:
 
 
 # ------------------------------------------------------------------ laws
+
+
+@compiled.inlinable
+def unit_quaternion(qw, qx, qy, qz):
+    """(w, x, y, z) divided by its norm."""
+    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    return qw / norm, qx / norm, qy / norm, qz / norm
+
+
+@compiled.inlinable
+def rotation_of_unit_quaternion(qw, qx, qy, qz):
+    """Row-major entries r00 ... r22 of the rotation matrix of a unit quaternion (w, x, y, z)."""
+    return (
+        1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz), 2.0 * (qx * qz + qw * qy),
+        2.0 * (qx * qy + qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz - qw * qx),
+        2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy),
+    )
 def substep_law_py(qpos, qvel, ctrl, xfrc, sensordata, st, ix):
     """Tilt ramp, rotor thrust and bristle friction before one physics step (see module docstring)."""
     dt = st[S_DT]
@@ -167,17 +184,8 @@ def substep_law_py(qpos, qvel, ctrl, xfrc, sensordata, st, ix):
         return
     f = ix[IX_FREE_QPOS]
     qw, qx, qy, qz = qpos[f + 3], qpos[f + 4], qpos[f + 5], qpos[f + 6]
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    qw, qx, qy, qz = unit_quaternion(qw, qx, qy, qz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_of_unit_quaternion(qw, qx, qy, qz)
     bx, by, bz = st[S_BALL_OFFSET], st[S_BALL_OFFSET + 1], st[S_BALL_OFFSET + 2]
     ox = r00 * bx + r01 * by + r02 * bz
     oy = r10 * bx + r11 * by + r12 * bz
@@ -337,17 +345,8 @@ def observe_into_py(qpos, qvel, st, ix, sensordata, force_adr, site_rotation, ta
     f = ix[IX_FREE_QPOS]
     d = ix[IX_FREE_DOF]
     qw, qx, qy, qz = qpos[f + 3], qpos[f + 4], qpos[f + 5], qpos[f + 6]
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    qw, qx, qy, qz = unit_quaternion(qw, qx, qy, qz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_of_unit_quaternion(qw, qx, qy, qz)
     bx, by, bz = st[S_BALL_OFFSET], st[S_BALL_OFFSET + 1], st[S_BALL_OFFSET + 2]
     ox = r00 * bx + r01 * by + r02 * bz
     oy = r10 * bx + r11 * by + r12 * bz
@@ -425,17 +424,8 @@ def vehicle_load_into_py(qpos, xfrc, force_world, torque_body, lever_body, ix):
     f = ix[IX_FREE_QPOS]
     body = ix[IX_VEHICLE_BODY]
     qw, qx, qy, qz = qpos[f + 3], qpos[f + 4], qpos[f + 5], qpos[f + 6]
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    qw, qx, qy, qz = unit_quaternion(qw, qx, qy, qz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_of_unit_quaternion(qw, qx, qy, qz)
     lx = r00 * lever_body[0] + r01 * lever_body[1] + r02 * lever_body[2]
     ly = r10 * lever_body[0] + r11 * lever_body[1] + r12 * lever_body[2]
     lz = r20 * lever_body[0] + r21 * lever_body[1] + r22 * lever_body[2]
@@ -457,17 +447,8 @@ def derive_measured_into_py(quaternion, body_position, body_velocity, angular_ve
     (``R`` from the quaternion (w, x, y, z), ``R_BS`` row-major 3x3).
     """
     qw, qx, qy, qz = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
-    norm = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    qw, qx, qy, qz = qw / norm, qx / norm, qy / norm, qz / norm
-    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-    r01 = 2.0 * (qx * qy - qw * qz)
-    r02 = 2.0 * (qx * qz + qw * qy)
-    r10 = 2.0 * (qx * qy + qw * qz)
-    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-    r12 = 2.0 * (qy * qz - qw * qx)
-    r20 = 2.0 * (qx * qz - qw * qy)
-    r21 = 2.0 * (qy * qz + qw * qx)
-    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    qw, qx, qy, qz = unit_quaternion(qw, qx, qy, qz)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotation_of_unit_quaternion(qw, qx, qy, qz)
     bx, by, bz = end_effector_offset[0], end_effector_offset[1], end_effector_offset[2]
     ox = r00 * bx + r01 * by + r02 * bz
     oy = r10 * bx + r11 * by + r12 * bz
