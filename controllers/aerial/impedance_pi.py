@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from interaction_bench.controller import ControllerBase
-from interaction_bench.controllers.aerial.pd_pose import body_wrench, quaternion_to_rotation
+from interaction_bench.controllers.aerial.pd_pose import body_wrench, load_pose_control, quaternion_to_rotation
 from interaction_bench.options import ControllerOptions, option, require
 
 PAPER = "papers/001"
@@ -145,30 +145,13 @@ class ImpedancePiController(ControllerBase):
         self._last: dict[str, Any] = {}
 
     def reset(self, task_info: Mapping[str, Any]) -> None:
-        if task_info.get("action_level") != "wrench":
-            raise ValueError(
-                f"impedance_pi needs the task's wrench interface (action_level='wrench'), "
-                f"got {task_info.get('action_level')!r}"
-            )
         o = self.options
-        self.task_info = dict(task_info)
+        load_pose_control(self, "impedance_pi", task_info, o.position_natural_frequency_rad_s, o.position_damping_ratio,
+                          o.attitude_natural_frequency_rad_s, o.attitude_damping_ratio)
         self.period = float(task_info["control_period_s"])
-        self.mass = float(task_info["mass_kg"])
-        self.inertia = np.asarray(task_info["inertia_kg_m2"], dtype=float)
-        self.com_offset = np.asarray(task_info["com_offset_m"], dtype=float)
-        self.gravity = np.asarray(task_info["gravity_m_s2"], dtype=float)
         self.normal = np.asarray(task_info["surface_normal"], dtype=float)
-        self.action_low = np.asarray(task_info["action_low"], dtype=float)
-        self.action_high = np.asarray(task_info["action_high"], dtype=float)
-        wn, zeta = o.position_natural_frequency_rad_s, o.position_damping_ratio
-        self.position_gain = self.mass * wn**2
-        self.velocity_gain = 2.0 * zeta * wn * self.mass
         self.integral_gain = self.position_gain * o.position_integral_frequency_rad_s
         self.normal_damping = o.normal_damping_ratio * self.velocity_gain
-        wa, za = o.attitude_natural_frequency_rad_s, o.attitude_damping_ratio
-        principal = np.diag(self.inertia)
-        self.attitude_gain = principal * wa**2
-        self.rate_gain = 2.0 * za * wa * principal
         self.contact = 0.0
         self.position_integral = np.zeros(3)
         self.force_integral = 0.0

@@ -81,6 +81,36 @@ def attitude_error(rotation: np.ndarray, reference_rotation: np.ndarray) -> np.n
     return 0.5 * np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
 
 
+def load_pose_control(controller: Any, name: str, task_info: Mapping[str, Any], position_frequency_rad_s: float,
+                      position_damping_ratio: float, attitude_frequency_rad_s: float, attitude_damping_ratio: float) -> None:
+    """Set what :func:`body_wrench` reads on ``controller``, from the task's nominal parameters.
+
+    The nominal mass, inertia, CoM offset, gravity and action bounds of ``task_info``; the
+    position gains m wn^2 and 2 zeta wn m, and per principal axis the attitude gains J wa^2
+    and 2 za wa J. Refuses a task that does not take body wrenches.
+    """
+    if task_info.get("action_level") != "wrench":
+        raise ValueError(
+            f"{name} needs the task's wrench interface (action_level='wrench'), "
+            f"got {task_info.get('action_level')!r}"
+        )
+    c = controller
+    c.task_info = dict(task_info)
+    c.mass = float(task_info["mass_kg"])
+    c.inertia = np.asarray(task_info["inertia_kg_m2"], dtype=float)
+    c.com_offset = np.asarray(task_info["com_offset_m"], dtype=float)
+    c.gravity = np.asarray(task_info["gravity_m_s2"], dtype=float)
+    c.action_low = np.asarray(task_info["action_low"], dtype=float)
+    c.action_high = np.asarray(task_info["action_high"], dtype=float)
+    wn, zeta = position_frequency_rad_s, position_damping_ratio
+    c.position_gain = c.mass * wn**2
+    c.velocity_gain = 2.0 * zeta * wn * c.mass
+    wa, za = attitude_frequency_rad_s, attitude_damping_ratio
+    principal = np.diag(c.inertia)
+    c.attitude_gain = principal * wa**2
+    c.rate_gain = 2.0 * za * wa * principal
+
+
 def body_wrench(controller: Any, force: np.ndarray, rotation: np.ndarray, reference_rotation: np.ndarray,
                 omega: np.ndarray, max_horizontal_force_N: float) -> tuple[np.ndarray, np.ndarray]:
     """The body wrench of the pose-controlled baselines (``pd_pose``, ``impedance_pi``).
@@ -120,25 +150,8 @@ class PdPoseController(ControllerBase):
         self._last: dict[str, Any] = {}
 
     def reset(self, task_info: Mapping[str, Any]) -> None:
-        if task_info.get("action_level") != "wrench":
-            raise ValueError(
-                f"pd_pose needs the task's wrench interface (action_level='wrench'), "
-                f"got {task_info.get('action_level')!r}"
-            )
-        self.task_info = dict(task_info)
-        self.mass = float(task_info["mass_kg"])
-        self.inertia = np.asarray(task_info["inertia_kg_m2"], dtype=float)
-        self.com_offset = np.asarray(task_info["com_offset_m"], dtype=float)
-        self.gravity = np.asarray(task_info["gravity_m_s2"], dtype=float)
-        self.action_low = np.asarray(task_info["action_low"], dtype=float)
-        self.action_high = np.asarray(task_info["action_high"], dtype=float)
-        wn, zeta = self.position_natural_frequency_rad_s, self.position_damping_ratio
-        self.position_gain = self.mass * wn**2
-        self.velocity_gain = 2.0 * zeta * wn * self.mass
-        wa, za = self.attitude_natural_frequency_rad_s, self.attitude_damping_ratio
-        principal = np.diag(self.inertia)
-        self.attitude_gain = principal * wa**2
-        self.rate_gain = 2.0 * za * wa * principal
+        load_pose_control(self, "pd_pose", task_info, self.position_natural_frequency_rad_s, self.position_damping_ratio,
+                          self.attitude_natural_frequency_rad_s, self.attitude_damping_ratio)
         self._last = {}
 
     def act(self, observation: Mapping[str, np.ndarray], info: Mapping[str, Any]) -> np.ndarray:
